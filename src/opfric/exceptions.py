@@ -1,0 +1,216 @@
+"""Errors raised by opfric.
+
+Every error is an :class:`OpfricError`. Each subclass carries the offending data as
+attributes, and its message names the bad value and the valid choices, so that a user
+can fix the call without reading the source.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+
+def _choices(values: Iterable[str], *, limit: int = 200) -> str:
+    items = sorted(set(values))
+    shown = ", ".join(repr(v) for v in items[:limit])
+    if len(items) > limit:
+        shown += f", ... ({len(items) - limit} more)"
+    return shown
+
+
+class OpfricError(Exception):
+    """Base class of every error raised by opfric."""
+
+
+# --- input validation -------------------------------------------------------------------
+
+
+class InvalidInputError(OpfricError, ValueError):
+    """A value has the wrong shape, a NaN, or is outside its valid range."""
+
+
+class ShapeError(InvalidInputError):
+    """An array has the wrong shape."""
+
+    def __init__(self, name: str, shape: tuple[int, ...], expected: str) -> None:
+        self.name = name
+        self.shape = shape
+        self.expected = expected
+        super().__init__(f"{name} has shape {shape}; expected {expected}")
+
+
+class NonFiniteError(InvalidInputError):
+    """An array holds NaN or infinity."""
+
+    def __init__(self, name: str, value: Any) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"{name} must be finite; got {value!r}")
+
+
+class GainError(InvalidInputError):
+    """A gain or parameter is not positive (definite) or not symmetric."""
+
+    def __init__(self, name: str, value: Any, requirement: str) -> None:
+        self.name = name
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{name} must be {requirement}; got {value!r}")
+
+
+class ChoiceError(InvalidInputError):
+    """A string option is not one of the valid choices."""
+
+    def __init__(self, name: str, value: Any, choices: Iterable[str]) -> None:
+        self.name = name
+        self.value = value
+        self.choices = sorted(set(choices))
+        super().__init__(f"unknown {name} {value!r}; valid choices: {_choices(self.choices)}")
+
+
+# --- robots and frames ------------------------------------------------------------------
+
+
+class RobotNotFoundError(OpfricError, LookupError):
+    """A robot name is neither bundled, nor in example-robot-data, nor a file."""
+
+    def __init__(
+        self, name: str, bundled: Iterable[str], example_robot_data: Iterable[str]
+    ) -> None:
+        self.name = name
+        self.bundled = sorted(bundled)
+        self.example_robot_data = sorted(example_robot_data)
+        super().__init__(
+            f"unknown robot {name!r}: not a file and not a known name. "
+            f"Bundled robots: {_choices(self.bundled)}. "
+            f"example-robot-data robots: {_choices(self.example_robot_data) or '(not installed)'}."
+        )
+
+
+class URDFError(OpfricError):
+    """A robot description file is missing or cannot be parsed."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot load robot description {path!r}: {reason}")
+
+
+class FrameNotFoundError(OpfricError, LookupError):
+    """A frame name is not in the model."""
+
+    def __init__(self, frame: str, frames: Iterable[str]) -> None:
+        self.frame = frame
+        self.frames = list(frames)
+        super().__init__(f"frame {frame!r} not in the model; frames: {_choices(self.frames)}")
+
+
+class JointNotFoundError(OpfricError, LookupError):
+    """A joint name is not in the model."""
+
+    def __init__(self, joint: str, joints: Iterable[str]) -> None:
+        self.joint = joint
+        self.joints = list(joints)
+        super().__init__(f"joint {joint!r} not in the model; joints: {_choices(self.joints)}")
+
+
+class UnsupportedJointError(OpfricError):
+    """The model has a joint with more than one degree of freedom (free-flyer, spherical...)."""
+
+    def __init__(self, joints: list[tuple[str, str]]) -> None:
+        self.joints = joints
+        listed = ", ".join(f"{n!r} ({kind})" for n, kind in joints)
+        super().__init__(
+            f"unsupported joints {listed}: opfric handles fixed-base arms whose joints are "
+            "revolute, continuous or prismatic (one degree of freedom each)"
+        )
+
+
+class RedundantRobotError(OpfricError):
+    """The task dimension differs from the number of joint velocities."""
+
+    def __init__(self, task_dim: int, nv: int, task: str) -> None:
+        self.task_dim = task_dim
+        self.nv = nv
+        super().__init__(
+            f"{task} has dimension {task_dim} but the robot has nv = {nv} joint velocities; "
+            "only non-redundant arms (task dimension == nv) are supported: choose another "
+            "task, or lock joints with load_robot(..., locked_joints=[...])"
+        )
+
+
+# --- kinematics -------------------------------------------------------------------------
+
+
+class SingularityError(OpfricError):
+    """The analytical Jacobian is (nearly) singular at a configuration."""
+
+    def __init__(self, q: Any, condition_number: float, threshold: float, kind: str) -> None:
+        self.q = q
+        self.condition_number = condition_number
+        self.threshold = threshold
+        self.kind = kind
+        super().__init__(
+            f"{kind} singularity at q = {q!r}: condition number of J is "
+            f"{condition_number:.3g}, above the threshold {threshold:.3g}"
+        )
+
+
+class KinematicSingularityError(SingularityError):
+    """The geometric Jacobian loses rank: the arm itself is singular."""
+
+    def __init__(self, q: Any, condition_number: float, threshold: float) -> None:
+        super().__init__(q, condition_number, threshold, "kinematic")
+
+
+class RepresentationSingularityError(SingularityError):
+    """The orientation parameterisation is singular (roll-pitch-yaw at |pitch| = pi/2)."""
+
+    def __init__(self, q: Any, condition_number: float, threshold: float, pitch: float) -> None:
+        self.pitch = pitch
+        super().__init__(
+            q, condition_number, threshold, f"representation (pitch = {pitch:.4f} rad)"
+        )
+
+
+class InverseKinematicsError(OpfricError):
+    """Inverse kinematics did not converge: the target may be unreachable."""
+
+    def __init__(self, target: Any, residual: float, iterations: int, q_last: Any) -> None:
+        self.target = target
+        self.residual = residual
+        self.iterations = iterations
+        self.q_last = q_last
+        super().__init__(
+            f"inverse kinematics did not reach y = {target!r}: residual {residual:.3g} after "
+            f"{iterations} iterations (target unreachable, or start from another q_guess)"
+        )
+
+
+# --- simulation and files ---------------------------------------------------------------
+
+
+class SimulationError(OpfricError):
+    """A simulation stopped early. ``trajectory`` holds everything computed until then."""
+
+    def __init__(self, message: str, trajectory: Any = None) -> None:
+        self.trajectory = trajectory
+        super().__init__(message)
+
+
+class DivergenceError(SimulationError):
+    """The state became non-finite or left its bounds."""
+
+
+class SimulationSingularityError(SimulationError):
+    """The run reached a singular configuration of the task."""
+
+
+class TrajectoryFileError(OpfricError):
+    """A trajectory file is missing, corrupt, or not written by opfric."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot read trajectory file {path!r}: {reason}")

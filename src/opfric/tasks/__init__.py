@@ -1,0 +1,7 @@
+"""Task outputs y = h(q): the tip position along chosen axes, or the full pose."""
+
+from .base import Task, TaskState
+from .pose import PoseTask
+from .position import PositionTask
+
+__all__ = ["PoseTask", "PositionTask", "Task", "TaskState"]

@@ -1,0 +1,185 @@
+"""Task outputs y = h(q) of (4), their analytical Jacobian (6) and its time derivative.
+
+A task reads the :class:`~opfric.robot.FrameTerms` of one Pinocchio pass and turns them
+into the output, the analytical Jacobian ``J = dh/dq`` and ``Jdot = dJ/dt``. It runs no
+Pinocchio algorithm of its own in the control loop.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, as_vector, positive_scalar
+from ..exceptions import (
+    InverseKinematicsError,
+    KinematicSingularityError,
+    RedundantRobotError,
+    RepresentationSingularityError,
+)
+from ..robot import FrameTerms, Robot
+
+
+@dataclass(frozen=True)
+class TaskState:
+    """Output and derivatives of a task at one ``(q, v)``.
+
+    Attributes:
+        y: output h(q), shape (dim,) [m, rad].
+        jacobian: analytical Jacobian J(q) = dh/dq of (6), shape (dim, nv).
+        jacobian_dot: dJ/dt along v, shape (dim, nv); ``None`` without a velocity.
+        geometric: the rows of the geometric Jacobian the task is built on, used to detect
+            kinematic singularities, shape (dim, nv).
+    """
+
+    y: FloatArray
+    jacobian: FloatArray
+    jacobian_dot: FloatArray | None
+    geometric: FloatArray
+
+
+class Task(ABC):
+    """Base class: an output of dimension ``dim`` of the robot's tip frame.
+
+    Args:
+        robot: the arm.
+        frame: the output frame; defaults to ``robot.tip``.
+        max_condition: largest condition number of the Jacobian accepted before a
+            configuration counts as singular.
+    """
+
+    #: indices of ``y`` that are angles (wrapped to (-pi, pi] in :meth:`error`)
+    angular: tuple[int, ...] = ()
+
+    def __init__(self, robot: Robot, *, frame: str | None = None, max_condition: float = 1e4):
+        self.robot = robot
+        self.frame = frame if frame is not None else robot.tip
+        self.frame_id = robot.frame_id(self.frame)
+        self.max_condition = positive_scalar("max_condition", max_condition)
+        if self.dim != robot.nv:
+            raise RedundantRobotError(self.dim, robot.nv, repr(self))
+        self._angular = np.array(self.angular, dtype=int)
+
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """Dimension of the output y."""
+
+    @abstractmethod
+    def evaluate(self, terms: FrameTerms) -> TaskState:
+        """Output, analytical Jacobian and (if ``terms`` has it) dJ/dt, from one pass."""
+
+    # --- convenience wrappers (each runs a kinematics pass) ---------------------------
+
+    def state(self, q: ArrayLike, v: ArrayLike | None = None) -> TaskState:
+        """Check ``q`` (and ``v``), run a kinematics pass and :meth:`evaluate` it."""
+        qq = self.robot.check_q(q)
+        vv = None if v is None else self.robot.check_v(v)
+        try:
+            return self.evaluate(self.robot.frame_terms(qq, vv, self.frame_id))
+        except RepresentationSingularityError as exc:
+            raise RepresentationSingularityError(
+                qq.tolist(), exc.condition_number, exc.threshold, exc.pitch
+            ) from None
+
+    def output(self, q: ArrayLike) -> FloatArray:
+        """y = h(q) of (4)."""
+        return self.state(q).y
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """The analytical Jacobian J(q) = dh/dq of (6), shape (dim, nv)."""
+        return self.state(q).jacobian
+
+    def jacobian_dot(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """dJ/dt at (q, v), shape (dim, nv): ``d2y/dt2 = J qdd + Jdot v``."""
+        jdot = self.state(q, v).jacobian_dot
+        if jdot is None:  # pragma: no cover - frame_terms with v always has dJ
+            raise RuntimeError("no Jacobian time variation computed")
+        return jdot
+
+    def check(self, q: ArrayLike) -> TaskState:
+        """:meth:`state` at ``q``, raising a :class:`SingularityError` near a singularity."""
+        state = self.state(q)
+        self.check_singularity(state, np.asarray(q, dtype=float))
+        return state
+
+    # --- errors and checks --------------------------------------------------------------
+
+    def check_output(self, y: ArrayLike, name: str = "y") -> FloatArray:
+        """``y`` as a finite vector of length ``dim``."""
+        return as_vector(name, y, self.dim)
+
+    def error(self, y_desired: FloatArray, y: FloatArray) -> FloatArray:
+        """The pose error ``ytilde = y_d - y``, angles wrapped to (-pi, pi]."""
+        e = y_desired - y
+        if self._angular.size:
+            a = e[self._angular]
+            e[self._angular] = a - 2.0 * np.pi * np.round(a / (2.0 * np.pi))
+        return e
+
+    def condition_number(self, state: TaskState) -> float:
+        """Condition number of the geometric rows the task uses (inf when singular)."""
+        s = np.linalg.svd(state.geometric, compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+    def check_singularity(self, state: TaskState, q: FloatArray) -> None:
+        """Raise :class:`KinematicSingularityError` if the arm is near a singularity."""
+        cond = self.condition_number(state)
+        if not cond <= self.max_condition:
+            raise KinematicSingularityError(q.tolist(), cond, self.max_condition)
+
+    def inverse_kinematics(
+        self,
+        y: ArrayLike,
+        q_guess: ArrayLike | None = None,
+        *,
+        tol: float = 1e-10,
+        max_iterations: int = 200,
+    ) -> FloatArray:
+        """A configuration q with h(q) = y, by damped Newton steps on the same Jacobian.
+
+        Each iteration solves ``(J'J + lambda I) dq = J' (y - h(q))`` and moves
+        ``q <- q (+) dq`` on the configuration manifold; ``lambda`` shrinks as steps succeed
+        (Levenberg-Marquardt).
+
+        Raises:
+            InverseKinematicsError: no convergence to ``tol`` (the target may be
+                unreachable); it carries the last iterate.
+        """
+        target = self.check_output(y)
+        q = self.robot.neutral() if q_guess is None else self.robot.check_q(q_guess, "q_guess")
+        damping = 1e-6
+        state = self.evaluate(self.robot.frame_terms(q, None, self.frame_id))
+        err = self.error(target, state.y)
+        cost = float(err @ err)
+        eye = np.eye(self.robot.nv)
+        iterations = 0
+        while iterations < max_iterations:
+            iterations += 1
+            if np.sqrt(cost) < tol:
+                self.check_singularity(state, q)
+                return q
+            J = state.jacobian
+            dq = np.linalg.solve(J.T @ J + damping * eye, J.T @ err).astype(float)
+            q_new = self.robot.integrate(q, dq)
+            try:
+                state_new = self.evaluate(self.robot.frame_terms(q_new, None, self.frame_id))
+            except RepresentationSingularityError:
+                cost_new = np.inf  # stepped onto pitch = +-pi/2: a failed step
+            else:
+                err_new = self.error(target, state_new.y)
+                cost_new = float(err_new @ err_new)
+            if np.isfinite(cost_new) and cost_new < cost:
+                q, state, err, cost = q_new, state_new, err_new, cost_new
+                damping = max(damping / 10.0, 1e-12)
+            else:
+                damping *= 10.0
+                if damping > 1e8:
+                    break
+        if np.sqrt(cost) < tol:
+            self.check_singularity(state, q)
+            return q
+        raise InverseKinematicsError(target.tolist(), float(np.sqrt(cost)), iterations, q.tolist())

@@ -1,0 +1,179 @@
+"""Task outputs: analytical Jacobians and their time derivative against finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import opfric
+from opfric.exceptions import (
+    ChoiceError,
+    InverseKinematicsError,
+    KinematicSingularityError,
+    RedundantRobotError,
+    RepresentationSingularityError,
+    ShapeError,
+)
+from opfric.robot import FrameTerms
+from opfric.tasks.pose import rpy_rate_matrix, rpy_rate_matrix_inverse
+
+EPS = 1e-6
+#: the largest finite-difference errors seen, reported at the end of the session
+LARGEST_ERROR: dict[str, float] = {}
+
+CASES = {
+    "pelican-position-xz": ("pelican", lambda r: opfric.PositionTask(r, axes="xz")),
+    "ur5-pose-rpy": ("ur5", lambda r: opfric.PoseTask(r, orientation="rpy")),
+    "kinova-pose-rpy": ("kinova", lambda r: opfric.PoseTask(r)),
+    "z1-position-xyz": ("z1_3dof", lambda r: opfric.PositionTask(r, axes="xyz")),
+}
+
+
+@pytest.fixture(params=sorted(CASES))
+def case(request):
+    robot_fixture, make = CASES[request.param]
+    robot = request.getfixturevalue(robot_fixture)
+    return request.param, robot, make(robot)
+
+
+def _regular_configurations(task, rng, n):
+    """Seeded random configurations away from kinematic and representation singularities."""
+    out = []
+    while len(out) < n:
+        q = task.robot.random_configuration(rng, margin=0.05)
+        try:
+            state = task.state(q)
+        except RepresentationSingularityError:
+            continue
+        if task.condition_number(state) > 200:
+            continue
+        if len(task.angular) and abs(np.cos(state.y[4])) < 0.2:
+            continue
+        # stay away from the +-pi wrap of roll and yaw so differences are smooth
+        if len(task.angular) and np.any(np.abs(state.y[[3, 5]]) > np.pi - 0.05):
+            continue
+        out.append(q)
+    return out
+
+
+def _record(key, err):
+    LARGEST_ERROR[key] = max(LARGEST_ERROR.get(key, 0.0), err)
+
+
+def test_jacobian_matches_finite_differences(case, rng):
+    name, robot, task = case
+    for q in _regular_configurations(task, rng, 20):
+        J = task.jacobian(q)
+        fd = np.empty_like(J)
+        for k in range(robot.nv):
+            dq = np.zeros(robot.nv)
+            dq[k] = EPS
+            y_plus = task.output(pin.integrate(robot.model, q, dq))
+            y_minus = task.output(pin.integrate(robot.model, q, -dq))
+            fd[:, k] = task.error(y_plus, y_minus) / (2 * EPS)
+        err = float(np.abs(J - fd).max())
+        _record(f"J {name}", err)
+        assert err < 1e-7, (name, q)
+
+
+def test_jacobian_dot_matches_finite_differences_of_jacobian(case, rng):
+    name, robot, task = case
+    for q in _regular_configurations(task, rng, 20):
+        v = rng.uniform(-1.5, 1.5, robot.nv)
+        jdot = task.jacobian_dot(q, v)
+        j_plus = task.jacobian(pin.integrate(robot.model, q, EPS * v))
+        j_minus = task.jacobian(pin.integrate(robot.model, q, -EPS * v))
+        fd = (j_plus - j_minus) / (2 * EPS)
+        err = float(np.abs(jdot - fd).max())
+        _record(f"Jdot {name}", err)
+        assert err < 1e-6 * max(1.0, float(np.abs(fd).max())), (name, q, v)
+        assert np.abs(fd).max() > 1e-3  # not a vacuous comparison
+
+
+def test_inverse_kinematics_round_trip(case, rng):
+    _name, robot, task = case
+    configurations = _regular_configurations(task, rng, 6)
+    for q_true, q_guess in zip(configurations[:3], configurations[3:], strict=True):
+        y = task.output(q_true)
+        # start near the answer so the same branch is found, then check the output only
+        start = robot.integrate(q_true, 0.1 * robot.angles_from_q(q_guess) / np.pi)
+        q = task.inverse_kinematics(y, start)
+        np.testing.assert_allclose(task.error(y, task.output(q)), 0.0, atol=1e-9)
+
+
+def test_pelican_ik_finds_the_papers_start(pelican):
+    task = opfric.PositionTask(pelican, axes="xz")
+    q = task.inverse_kinematics([0.345, 0.0], [0.5, 1.5])
+    np.testing.assert_allclose(
+        q, [np.arcsin(0.345 / 0.52), np.pi - 2 * np.arcsin(0.345 / 0.52)], atol=1e-9
+    )
+    assert abs(q[0] - 0.7254) < 1e-4
+    assert abs(q[1] - 1.6908) < 1e-4
+
+
+def test_rpy_rate_matrix_maps_rpy_rates_to_world_angular_velocity(rng):
+    for _ in range(20):
+        rpy, rpy_dot = rng.uniform(-1.2, 1.2, 3), rng.normal(size=3)
+        eps = 1e-6
+        r_plus = pin.rpy.rpyToMatrix(rpy + eps * rpy_dot)
+        r_minus = pin.rpy.rpyToMatrix(rpy - eps * rpy_dot)
+        rdot = (r_plus - r_minus) / (2 * eps)
+        omega_hat = rdot @ pin.rpy.rpyToMatrix(rpy).T
+        omega = np.array([omega_hat[2, 1], omega_hat[0, 2], omega_hat[1, 0]])
+        np.testing.assert_allclose(rpy_rate_matrix(rpy) @ rpy_dot, omega, atol=1e-8)
+        np.testing.assert_allclose(
+            rpy_rate_matrix_inverse(rpy) @ rpy_rate_matrix(rpy), np.eye(3), atol=1e-12
+        )
+
+
+# --- bad input and singularities -------------------------------------------------------
+
+
+def test_redundant_task_is_refused(ur5, pelican):
+    with pytest.raises(RedundantRobotError, match=r"dimension 3 .* nv = 6 .*non-redundant"):
+        opfric.PositionTask(ur5, axes="xyz")
+    with pytest.raises(RedundantRobotError, match=r"dimension 6 .* nv = 2"):
+        opfric.PoseTask(pelican)
+
+
+def test_pose_task_on_a_seven_joint_arm_is_refused():
+    xarm7 = opfric.load_robot("xarm7")
+    with pytest.raises(RedundantRobotError, match=r"dimension 6 but the robot has nv = 7"):
+        opfric.PoseTask(xarm7)
+
+
+def test_bad_task_options(pelican, ur5):
+    with pytest.raises(ChoiceError, match=r"axes 'xw'.*'xz'"):
+        opfric.PositionTask(pelican, axes="xw")
+    with pytest.raises(ChoiceError, match=r"orientation 'euler'.*'rpy'"):
+        opfric.PoseTask(ur5, orientation="euler")
+    task = opfric.PositionTask(pelican, axes="xz")
+    with pytest.raises(ShapeError, match="q has shape"):
+        task.output([0.1])
+    with pytest.raises(ShapeError, match=r"y has shape \(3,\)"):
+        task.inverse_kinematics([0.1, 0.2, 0.3])
+
+
+def test_kinematic_singularity_carries_q_and_condition(pelican):
+    task = opfric.PositionTask(pelican, axes="xz", max_condition=1e3)
+    task.check([0.3, 1.0])  # regular
+    with pytest.raises(KinematicSingularityError) as info:
+        task.check([0.3, 1e-5])  # elbow stretched: det J = l1 l2 sin q2 ~ 0
+    assert info.value.condition_number > 1e3
+    assert info.value.q == [0.3, 1e-5]
+    assert "kinematic singularity at q = [0.3, 1e-05]" in str(info.value)
+
+
+def test_unreachable_target(pelican):
+    task = opfric.PositionTask(pelican, axes="xz")
+    with pytest.raises(InverseKinematicsError, match=r"did not reach y = \[0.9, 0.0\]"):
+        task.inverse_kinematics([0.9, 0.0], [0.5, 1.0])
+
+
+def test_representation_singularity(ur5):
+    task = opfric.PoseTask(ur5, max_condition=1e4)
+    rotation = pin.rpy.rpyToMatrix(0.2, np.pi / 2, 0.1)
+    terms = FrameTerms(np.zeros(3), rotation, np.eye(6), None, None)
+    with pytest.raises(RepresentationSingularityError, match=r"representation \(pitch = 1.5708"):
+        task.evaluate(terms)
