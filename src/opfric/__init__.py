@@ -5,9 +5,53 @@ baselines it is compared with), a closed-loop simulator with friction in the pla
 meshcat playback, and benchmarks, for any non-redundant arm loaded through Pinocchio.
 """
 
+from .control import (
+    Certificate,
+    Compensation,
+    DahlObserver,
+    NoCompensation,
+    ResolvedAccelerationController,
+    ViscousCompensation,
+    ViscousCoulombCompensation,
+    certificate,
+)
 from .exceptions import OpfricError
+from .friction import (
+    DahlFriction,
+    FrictionModel,
+    LuGreFriction,
+    ViscousCoulombFriction,
+    ViscousFriction,
+)
 from .robot import Robot, load_robot
+from .sim import EncoderSensor, IdealSensor, Metrics, Sensor, Trajectory, simulate
 from .tasks import PoseTask, PositionTask, Task
 
-__all__ = ["OpfricError", "PoseTask", "PositionTask", "Robot", "Task", "load_robot"]
+__all__ = [
+    "Certificate",
+    "Compensation",
+    "DahlFriction",
+    "DahlObserver",
+    "EncoderSensor",
+    "FrictionModel",
+    "IdealSensor",
+    "LuGreFriction",
+    "Metrics",
+    "NoCompensation",
+    "OpfricError",
+    "PoseTask",
+    "PositionTask",
+    "ResolvedAccelerationController",
+    "Robot",
+    "Sensor",
+    "Task",
+    "Trajectory",
+    "ViscousCompensation",
+    "ViscousCoulombCompensation",
+    "ViscousCoulombFriction",
+    "ViscousFriction",
+    "certificate",
+    "load_robot",
+    "simulate",
+]
 __version__ = "0.1.0"

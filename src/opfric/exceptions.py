@@ -207,6 +207,10 @@ class SimulationSingularityError(SimulationError):
     """The run reached a singular configuration of the task."""
 
 
+class SimulationInterruptedError(SimulationError):
+    """The run was interrupted (Ctrl-C); ``trajectory`` holds the samples so far."""
+
+
 class TrajectoryFileError(OpfricError):
     """A trajectory file is missing, corrupt, or not written by opfric."""
 

@@ -1,0 +1,157 @@
+"""The Dahl friction observer (8)-(9) of EQUATIONS.md and its friction term in (7)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, as_vector, positive_per_joint, positive_scalar
+from ..exceptions import ChoiceError
+from ..friction.base import relax
+from ..friction.dahl import DahlFriction
+from .compensation import Compensation
+
+__all__ = ["OBSERVER_METHODS", "DahlObserver"]
+
+ObserverMethod = Literal["exact", "euler"]
+OBSERVER_METHODS: tuple[str, ...] = ("exact", "euler")
+
+
+class DahlObserver(Compensation):
+    """Observer of the Dahl friction state, (8)-(9), and the friction term of (7):
+
+        tau_f = Fv qd + Sigma0 zhat                                   (7)
+        dx/dt = K0 u - Psi(qd) zhat + qd                              (8)
+        zhat  = x - K0 qd                                             (9)
+
+    with ``Psi(qd) = diag(sigma0_i / fc_i * |qd_i|)`` and ``u`` the resolved joint
+    acceleration command. Substituting into the plant (1)-(3) gives the error dynamics
+    ``d/dt ztilde = -(Psi + K0 M^-1 Sigma0) ztilde`` (11), ``ztilde = zhat - z``.
+
+    Between samples, with ``qd = v`` and ``u`` held, (8)-(9) is the linear ODE
+
+        dx/dt = -Psi x + b,    b = K0 u + Psi K0 v + v,
+
+    and ``method="exact"`` uses its exact solution
+    ``x+ = exp(-Psi dt) x + phi b``, ``phi = (1 - exp(-Psi dt)) / Psi`` (``-> dt`` as
+    ``Psi -> 0``), stable for any ``dt``. ``method="euler"`` is forward Euler,
+    ``x+ = x + dt (K0 u - Psi zhat + v)``: it diverges once ``dt Psi_i > 2``, i.e.
+    ``|v_i| > 2 fc_i / (sigma0_i dt)``, and is kept to demonstrate that.
+
+    Args:
+        dahl: The friction model whose ``sigma0``, ``fc`` and ``fv`` the controller uses.
+        k0: Diagonal of the observer gain ``K0``, ``> 0`` [s rad/(kg m^2)], a scalar or
+            shape (n,) with ``n = dahl.n_joints``.
+        method: ``"exact"`` (default) or ``"euler"``.
+
+    Raises:
+        TypeError: ``dahl`` is not a :class:`~opfric.friction.DahlFriction`.
+        ShapeError: ``k0`` is not a scalar or a vector of length ``dahl.n_joints``.
+        NonFiniteError: ``k0`` holds NaN or infinity.
+        GainError: ``k0`` is not positive.
+        ChoiceError: ``method`` is not one of :data:`OBSERVER_METHODS`.
+    """
+
+    def __init__(
+        self, dahl: DahlFriction, k0: ArrayLike, *, method: ObserverMethod = "exact"
+    ) -> None:
+        if not isinstance(dahl, DahlFriction):
+            raise TypeError(f"dahl must be a DahlFriction; got {type(dahl).__name__}")
+        if method not in OBSERVER_METHODS:
+            raise ChoiceError("method", method, OBSERVER_METHODS)
+        n = dahl.n_joints
+        self._dahl = dahl
+        self._method: ObserverMethod = method
+        self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s rad/(kg m^2)]
+        self._k0.setflags(write=False)
+        self._sigma0 = dahl.sigma0  # (n,) [N m/rad]
+        self._fv = dahl.fv  # (n,) [N m s/rad]
+        self._psi_per_speed = dahl.sigma0 / dahl.fc  # (n,) [1/rad]: Psi = this * |v|
+        self._x = np.zeros(n)  # (n,) observer state [rad]
+        self._v_last = np.zeros(n)  # (n,) [rad/s]: v of the last reset() or torque()
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints, that of the Dahl model."""
+        return self._dahl.n_joints
+
+    @property
+    def state_dim(self) -> int:
+        """``n_joints``: the observer state ``x`` has one entry per joint."""
+        return self._dahl.n_joints
+
+    @property
+    def dahl(self) -> DahlFriction:
+        """The friction model the observer assumes."""
+        return self._dahl
+
+    @property
+    def method(self) -> ObserverMethod:
+        """The update between samples: ``"exact"`` or ``"euler"``."""
+        return self._method
+
+    @property
+    def k0(self) -> FloatArray:
+        """Diagonal of ``K0`` [s rad/(kg m^2)], read-only, shape (n,)."""
+        return self._k0
+
+    @property
+    def x(self) -> FloatArray:
+        """A copy of the observer state ``x`` [rad], shape (n,)."""
+        return self._x.copy()
+
+    @property
+    def z_hat(self) -> FloatArray:
+        """``zhat = x - K0 v_last`` (9) [rad], with ``v_last`` the velocity of the last
+        :meth:`reset` or :meth:`torque` call, shape (n,)."""
+        return self.z_hat_at(self._v_last)
+
+    def z_hat_at(self, v: FloatArray) -> FloatArray:
+        """``zhat = x - K0 v`` (9) [rad] at joint velocity ``v`` [rad/s], shape (n,)."""
+        result: FloatArray = self._x - self._k0 * v
+        return result
+
+    def reset(self, v: ArrayLike, z_hat0: ArrayLike | None = None) -> None:
+        """Start at joint velocity ``v`` [rad/s] with estimate ``z_hat0`` [rad] (default 0).
+
+        Sets ``x = z_hat0 + K0 v``, so that ``zhat`` starts at ``z_hat0``.
+
+        Raises:
+            ShapeError: ``v`` or ``z_hat0`` is not of shape (n,).
+            NonFiniteError: ``v`` or ``z_hat0`` holds NaN or infinity.
+        """
+        n = self._dahl.n_joints
+        v_arr = as_vector("v", v, n)
+        z0 = np.zeros(n) if z_hat0 is None else as_vector("z_hat0", z_hat0, n)
+        self._x = z0 + self._k0 * v_arr
+        self._v_last = v_arr.copy()
+
+    def torque(self, v: FloatArray) -> FloatArray:
+        """``Fv v + Sigma0 zhat`` [N m], ``zhat = x - K0 v``: the friction term of (7)."""
+        self._v_last[:] = v
+        result: FloatArray = self._fv * v + self._sigma0 * (self._x - self._k0 * v)
+        return result
+
+    def advance(self, v: FloatArray, u: FloatArray, dt: float) -> None:
+        """Advance ``x`` over one sample of ``dt`` [s] with ``v`` [rad/s], ``u`` [rad/s^2] held.
+
+        ``"exact"``: ``x+ = exp(-Psi dt) x + phi b``, ``b = K0 u + Psi K0 v + v``.
+        ``"euler"``: ``x+ = x + dt (K0 u - Psi (x - K0 v) + v)``.
+        """
+        psi = self._psi_per_speed * np.abs(v)  # (n,) [1/s]
+        k0_v = self._k0 * v  # (n,) [rad]
+        if self._method == "exact":
+            self._x = relax(self._x, psi, self._k0 * u + psi * k0_v + v, dt)
+        else:
+            self._x = self._x + dt * (self._k0 * u - psi * (self._x - k0_v) + v)
+
+    def euler_speed_limit(self, dt: float) -> FloatArray:
+        """Speeds ``2 fc / (sigma0 dt)`` [rad/s] above which forward Euler diverges, (n,)."""
+        dt = positive_scalar("dt", dt)
+        result: FloatArray = 2.0 / (self._psi_per_speed * dt)
+        return result
+
+    def __repr__(self) -> str:
+        return f"DahlObserver({self._dahl!r}, k0={self._k0.tolist()}, method={self._method!r})"
