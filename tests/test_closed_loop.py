@@ -9,7 +9,7 @@ import pytest
 
 import opfric
 from opfric.control.certificate import certificate, observer_rate
-from opfric.exceptions import DivergenceError
+from opfric.exceptions import SimulationError
 
 from .pelican_setup import FRICTION, START, TARGET, controller, observer, plant
 
@@ -92,16 +92,31 @@ def test_exact_observer_update_is_stable_at_1ms(pelican, presliding):
 
 
 def test_forward_euler_observer_diverges_at_1ms(pelican):
+    """Forward Euler of (8) is unstable once Ts Psi_i > 2, i.e. |qd_i| > 2 fc/(sigma0 Ts).
+
+    The estimate then grows without bound (the true |z| never exceeds fc / sigma0);
+    whether the arm survives it, held by the torque limits, or the run stops, is chance.
+    """
     friction = plant(1e-3)
     ctrl, q0 = controller(pelican, observer(friction, method="euler"))
-    with pytest.raises(DivergenceError) as info, np.errstate(over="ignore", invalid="ignore"):
-        opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=4.0)
-    traj = info.value.trajectory
-    assert traj is not None
-    assert 0 < len(traj) < 4001
-    assert traj.status.startswith("diverged")
-    # it diverged after the arm moved faster than 2 fc / (sigma0 Ts) = 2 rad/s
-    assert np.abs(traj.v).max() > 2.0
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            traj = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=4.0)
+    except SimulationError as exc:
+        traj = exc.trajectory
+    bound = friction.presliding_length
+    z_hat = np.abs(np.nan_to_num(traj.z_hat, nan=np.inf))
+    assert np.all(np.abs(traj.z) <= bound * (1 + 1e-9))
+    blown = np.flatnonzero((z_hat > 1e6 * bound).any(axis=1))
+    assert blown.size, z_hat.max()
+    # it blew up after the arm moved faster than 2 fc / (sigma0 Ts) = 2 rad/s
+    speed_limit = ctrl.compensation.euler_speed_limit(ctrl.dt)
+    np.testing.assert_allclose(speed_limit, 2.0)
+    assert (np.abs(traj.v[: blown[0]]) > speed_limit).any()
+    # the exact update, same loop: the estimate stays within the physical bound
+    exact, _ = controller(pelican, observer(friction))
+    ok = opfric.simulate(pelican, exact, friction=friction, q0=q0, duration=4.0)
+    assert np.abs(ok.z_hat).max() < 1.1 * bound.max()
 
 
 def test_lyapunov_function_does_not_increase(pelican):

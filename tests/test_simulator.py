@@ -173,12 +173,17 @@ def test_unreachable_and_singular_targets_are_refused(pelican):
         controller(pelican, observer(friction), target=[0.52, 0.0])  # arm stretched
 
 
-def test_a_run_through_a_singularity_stops_and_keeps_its_samples(pelican, tmp_path):
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_run_through_a_singularity_stops_and_keeps_its_samples(pelican, tmp_path, backend):
     friction = plant()
     # from (0.345, 0) to (-0.345, 0): y2 stays ~0, so the tip passes the shoulder, q2 = pi
     ctrl, q0 = controller(
         pelican, observer(friction), target=[-START[0], START[1]], max_condition=100
     )
+    ctrl = opfric.ResolvedAccelerationController(
+        ctrl.task, kp=ctrl.kp, kv=ctrl.kv, compensation=observer(friction), backend=backend
+    )
+    ctrl.set_target([-START[0], START[1]], q_guess=[-q0[0], q0[1]])
     out = tmp_path / "partial.npz"
     with pytest.raises(SimulationSingularityError, match="kinematic singularity") as info:
         opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=3.0, out=out)

@@ -218,3 +218,16 @@ class TrajectoryFileError(OpfricError):
         self.path = path
         self.reason = reason
         super().__init__(f"cannot read trajectory file {path!r}: {reason}")
+
+
+# --- optional dependencies --------------------------------------------------------------
+
+
+class MissingDependencyError(OpfricError, ImportError):
+    """An optional package that a feature needs is not installed."""
+
+    def __init__(self, package: str, feature: str, install: str) -> None:
+        self.package = package
+        self.feature = feature
+        self.install = install
+        super().__init__(f"{feature} needs {package}, which is not installed: {install}")

@@ -356,20 +356,37 @@ class Robot:
         Computes M(q), C(q, v) v + g(q), the placement of frame ``frame_id`` (default: the
         tip), its LOCAL_WORLD_ALIGNED Jacobian and that Jacobian's time variation along v.
         """
+        position, rotation, J, dJ, M, nle = self.compute_terms_raw(q, v, frame_id)
+        return DynamicsTerms(
+            position=position,
+            rotation=rotation,
+            jacobian=J,
+            jacobian_dot=dJ,
+            velocity=v,
+            mass_matrix=M.copy(),
+            nonlinear=nle.copy(),
+        )
+
+    def compute_terms_raw(
+        self, q: FloatArray, v: FloatArray, frame_id: int | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """:meth:`compute_terms` as a plain tuple ``(p, R, J, dJ, M, nle)``, for the hot path.
+
+        ``M`` and ``nle`` are views of ``robot.data``: valid until the next pass.
+        """
         model, data = self.model, self.data
         fid = self.tip_id if frame_id is None else frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, v)
         placement = pin.updateFramePlacement(model, data, fid)
-        return DynamicsTerms(
-            position=placement.translation.copy(),
-            rotation=placement.rotation.copy(),
-            jacobian=pin.getFrameJacobian(model, data, fid, _LWA),
-            jacobian_dot=pin.getFrameJacobianTimeVariation(model, data, fid, _LWA),
-            velocity=v,
-            mass_matrix=data.M.copy(),
-            nonlinear=data.nle.copy(),
+        return (
+            placement.translation,
+            placement.rotation,
+            pin.getFrameJacobian(model, data, fid, _LWA),
+            pin.getFrameJacobianTimeVariation(model, data, fid, _LWA),
+            data.M,
+            data.nle,
         )
 
     def frame_terms(

@@ -16,6 +16,7 @@ controller, which alone owns it, advances its state once per sample with
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,10 +26,33 @@ from ..friction.base import EMPTY_STATE, joint_parameters
 
 __all__ = [
     "Compensation",
+    "KernelSpec",
     "NoCompensation",
     "ViscousCompensation",
     "ViscousCoulombCompensation",
 ]
+
+
+#: kinds of compensation the compiled control step knows (opfric.control._kernel)
+COMP_NONE, COMP_VISCOUS, COMP_COULOMB, COMP_DAHL_EXACT, COMP_DAHL_EULER = range(5)
+_NO_PARAMETERS: FloatArray = np.zeros(0)
+
+
+class KernelSpec(NamedTuple):
+    """What the compiled control step needs of a compensation.
+
+    ``x`` and ``v_last`` are the compensation's live state arrays, updated in place by
+    the compiled step; unused parameters are empty arrays.
+    """
+
+    kind: int
+    fv: FloatArray = _NO_PARAMETERS
+    fc: FloatArray = _NO_PARAMETERS
+    sigma0: FloatArray = _NO_PARAMETERS
+    k0: FloatArray = _NO_PARAMETERS
+    psi_per_speed: FloatArray = _NO_PARAMETERS
+    x: FloatArray = _NO_PARAMETERS
+    v_last: FloatArray = _NO_PARAMETERS
 
 
 class Compensation(ABC):
@@ -89,6 +113,11 @@ class Compensation(ABC):
         """
         return None
 
+    def kernel_spec(self) -> KernelSpec | None:
+        """What the compiled control step needs, or ``None`` if it does not know this
+        compensation (the controller then runs its NumPy path)."""
+        return None
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
@@ -104,6 +133,9 @@ class NoCompensation(Compensation):
     def torque(self, v: FloatArray) -> FloatArray:
         """Zeros of the shape of ``v`` [N m]."""
         return np.zeros(np.shape(v))
+
+    def kernel_spec(self) -> KernelSpec:
+        return KernelSpec(kind=COMP_NONE)
 
 
 class ViscousCompensation(Compensation):
@@ -138,6 +170,9 @@ class ViscousCompensation(Compensation):
         """``Fv v`` [N m], shape (n,): the friction term of (18)."""
         result: FloatArray = self._fv * v
         return result
+
+    def kernel_spec(self) -> KernelSpec:
+        return KernelSpec(kind=COMP_VISCOUS, fv=self._fv)
 
     def __repr__(self) -> str:
         return f"ViscousCompensation(fv={self._fv.tolist()})"
@@ -185,6 +220,9 @@ class ViscousCoulombCompensation(Compensation):
         """``Fv v + Fc sign(v)`` [N m], shape (n,): the friction term of (17)."""
         result: FloatArray = self._fv * v + self._fc * np.sign(v)
         return result
+
+    def kernel_spec(self) -> KernelSpec:
+        return KernelSpec(kind=COMP_COULOMB, fv=self._fv, fc=self._fc)
 
     def __repr__(self) -> str:
         return f"ViscousCoulombCompensation(fv={self._fv.tolist()}, fc={self._fc.tolist()})"

@@ -9,9 +9,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, gain_matrix, positive_scalar
-from ..exceptions import InvalidInputError, ShapeError
+from ..exceptions import ChoiceError, InvalidInputError, ShapeError
 from ..tasks.base import Task, TaskState
 from .compensation import Compensation, NoCompensation
+
+BACKENDS = ("auto", "numba", "numpy")
+TASK_POSITION, TASK_POSE_RPY = 0, 1  # as in opfric.control._kernel
 
 
 class MarginWarning(UserWarning):
@@ -42,6 +45,10 @@ class ResolvedAccelerationController:
         dt: sampling period [s].
         check_margins: warn at :meth:`reset` when a discrete-time margin of
             :func:`~opfric.control.certificate.certificate` is past its limit.
+        backend: ``"numba"`` runs the arithmetic after the Pinocchio pass in one
+            compiled call (:mod:`opfric.control._kernel`); ``"numpy"`` runs it with
+            NumPy operations, straight from the equations; ``"auto"`` (default) takes
+            numba when it is installed and knows the task and compensation.
     """
 
     def __init__(
@@ -53,6 +60,7 @@ class ResolvedAccelerationController:
         compensation: Compensation | None = None,
         dt: float = 1e-3,
         check_margins: bool = True,
+        backend: str = "auto",
     ) -> None:
         self.task = task
         self.robot = task.robot
@@ -71,10 +79,44 @@ class ResolvedAccelerationController:
         self.y_desired: FloatArray | None = None
         self.q_desired: FloatArray | None = None
         #: output, pose error, resolved acceleration and z_hat of the last step
-        self.last_state: TaskState | None = None
+        self._last_state: TaskState | None = None
+        self._task_spec = task.kernel_spec() or (0, np.zeros(0, dtype=np.int64))
+        self._min_cos_pitch = getattr(task, "_min_cos_pitch", 0.0)
         self.last_error = np.zeros(n)
         self.last_u = np.zeros(n)
         self.last_z_hat = np.zeros(self.compensation.state_dim)
+        self.last_output = np.zeros(n)
+        self.backend = self._choose_backend(backend)
+        if self.backend == "numba":
+            self._tau = np.zeros(n)
+            self._Ja = np.zeros((n, n))
+            self._work = np.zeros((n, n))
+            self._J6: FloatArray | None = None
+            self._cond1 = np.inf
+            self._spec = self.compensation.kernel_spec()
+
+    def _choose_backend(self, backend: str) -> str:
+        if backend not in BACKENDS:
+            raise ChoiceError("backend", backend, BACKENDS)
+        if backend == "numpy":
+            return backend
+        known = self.task.kernel_spec() is not None and self.compensation.kernel_spec() is not None
+        try:
+            from . import _kernel  # noqa: F401
+        except ImportError:
+            if backend == "numba":
+                raise InvalidInputError(
+                    "backend 'numba' needs numba: pip install numba (or use backend='numpy')"
+                ) from None
+            return "numpy"
+        if not known:
+            if backend == "numba":
+                raise InvalidInputError(
+                    f"backend 'numba' does not know {self.task!r} with {self.compensation!r}; "
+                    "use backend='numpy'"
+                )
+            return "numpy"
+        return "numba"
 
     # --- set-up -------------------------------------------------------------------------
 
@@ -103,6 +145,8 @@ class ResolvedAccelerationController:
         self._q_reset = qq
         self.compensation.reset(vv, z_hat0)
         self.last_z_hat = self.compensation.z_hat.copy()
+        if self.backend == "numba":
+            self._spec = self.compensation.kernel_spec()
         if self.check_margins and self.compensation.state_dim:
             from .certificate import certificate
 
@@ -117,9 +161,13 @@ class ResolvedAccelerationController:
         Inputs are not validated here (this is the real-time path): pass arrays of shape
         (nq,) and (nv,).
         """
-        y_d = self.y_desired
-        if y_d is None:
+        if self.y_desired is None:
             raise InvalidInputError("set_target(y_desired) must be called before step()")
+        if self.backend == "numba":
+            return self._step_compiled(q, v)
+        return self._step_numpy(q, v, self.y_desired)
+
+    def _step_numpy(self, q: FloatArray, v: FloatArray, y_d: FloatArray) -> FloatArray:
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
         state = self.task.evaluate(terms)
         J = state.jacobian
@@ -133,8 +181,59 @@ class ResolvedAccelerationController:
         if comp.state_dim:
             self.last_z_hat = comp.z_hat.copy()
         comp.advance(v, u, self.dt)
-        self.last_state, self.last_error, self.last_u = state, error, u
+        self._last_state = state
+        self.last_output, self.last_error, self.last_u = state.y, error, u
         return tau
+
+    def _step_compiled(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        from ._kernel import step_kernel
+
+        kind, rows = self._task_spec
+        position, rotation, J6, dJ6, M, nle = self.robot.compute_terms_raw(q, v, self.task.frame_id)
+        spec, y_d = self._spec, self.y_desired
+        assert spec is not None  # set by __init__ and reset()
+        assert y_d is not None  # checked by step()
+        y, err, u, zh = (
+            np.empty_like(self.last_output),
+            self.last_error,
+            self.last_u,
+            self.last_z_hat,
+        )
+        self._cond1 = step_kernel(
+            kind, rows, position, rotation, J6, dJ6, M, nle, v, y_d, self.kp, self.kv,
+            spec.kind, spec.fv, spec.fc, spec.sigma0, spec.k0, spec.psi_per_speed, spec.x,
+            spec.v_last, self.dt, self._tau, u, y, err, zh, self._Ja, self._work,
+        )  # fmt: skip
+        self.last_output = y
+        self._J6 = J6
+        self._last_state = None
+        if kind == TASK_POSE_RPY and abs(np.cos(y[4])) < self._min_cos_pitch:
+            self._raise_representation_singularity(q, y)
+        return self._tau.copy()
+
+    @property
+    def last_state(self) -> TaskState | None:
+        """Output and analytical Jacobian of the last step (``jacobian_dot`` may be None)."""
+        if self._last_state is None and self.backend == "numba" and self._J6 is not None:
+            geometric = self._Ja.copy() if self._task_spec[0] == TASK_POSITION else self._J6
+            self._last_state = TaskState(self.last_output, self._Ja.copy(), None, geometric)
+        return self._last_state
+
+    def check_singularity(self, q: FloatArray) -> None:
+        """Raise :class:`SingularityError` if the last step's configuration is singular.
+
+        The compiled backend first bounds the condition number cheaply
+        (``cond_2 <= n cond_1``); the SVD of :meth:`Task.check_singularity` runs only
+        when that bound does not settle it.
+        """
+        if self.backend == "numba" and self.task.dim * self._cond1 <= self.task.max_condition:
+            return
+        state = self.last_state
+        if state is not None:
+            self.task.check_singularity(state, q)
+
+    def _raise_representation_singularity(self, q: FloatArray, y: FloatArray) -> None:
+        self.task.state(q)  # raises RepresentationSingularityError with q and cond(E)
 
     def settings(self) -> dict[str, Any]:
         """The controller's parameters, as plain data (saved with a trajectory)."""
@@ -146,6 +245,7 @@ class ResolvedAccelerationController:
             "kv": self.kv.tolist(),
             "dt": self.dt,
             "compensation": repr(comp),
+            "backend": self.backend,
         }
         if self.y_desired is not None:
             out["y_desired"] = self.y_desired.tolist()

@@ -11,7 +11,7 @@ from .._validation import FloatArray, as_vector, positive_per_joint, positive_sc
 from ..exceptions import ChoiceError
 from ..friction.base import relax
 from ..friction.dahl import DahlFriction
-from .compensation import Compensation
+from .compensation import COMP_DAHL_EULER, COMP_DAHL_EXACT, Compensation, KernelSpec
 
 __all__ = ["OBSERVER_METHODS", "DahlObserver"]
 
@@ -125,8 +125,9 @@ class DahlObserver(Compensation):
         n = self._dahl.n_joints
         v_arr = as_vector("v", v, n)
         z0 = np.zeros(n) if z_hat0 is None else as_vector("z_hat0", z_hat0, n)
-        self._x = z0 + self._k0 * v_arr
-        self._v_last = v_arr.copy()
+        # in place: the state arrays keep their identity (see kernel_spec)
+        self._x[:] = z0 + self._k0 * v_arr
+        self._v_last[:] = v_arr
 
     def torque(self, v: FloatArray) -> FloatArray:
         """``Fv v + Sigma0 zhat`` [N m], ``zhat = x - K0 v``: the friction term of (7)."""
@@ -143,9 +144,23 @@ class DahlObserver(Compensation):
         psi = self._psi_per_speed * np.abs(v)  # (n,) [1/s]
         k0_v = self._k0 * v  # (n,) [rad]
         if self._method == "exact":
-            self._x = relax(self._x, psi, self._k0 * u + psi * k0_v + v, dt)
+            self._x[:] = relax(self._x, psi, self._k0 * u + psi * k0_v + v, dt)
         else:
-            self._x = self._x + dt * (self._k0 * u - psi * (self._x - k0_v) + v)
+            self._x += dt * (self._k0 * u - psi * (self._x - k0_v) + v)
+
+    def kernel_spec(self) -> KernelSpec:
+        """Parameters and live state arrays for the compiled control step."""
+        kind = COMP_DAHL_EXACT if self._method == "exact" else COMP_DAHL_EULER
+        return KernelSpec(
+            kind=kind,
+            fv=self._fv,
+            fc=self._dahl.fc,
+            sigma0=self._sigma0,
+            k0=self._k0,
+            psi_per_speed=self._psi_per_speed,
+            x=self._x,
+            v_last=self._v_last,
+        )
 
     def euler_speed_limit(self, dt: float) -> FloatArray:
         """Speeds ``2 fc / (sigma0 dt)`` [rad/s] above which forward Euler diverges, (n,)."""

@@ -189,6 +189,11 @@ class FrictionModel(ABC):
         )
         return self._parameters
 
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        """``(kind, fv, fc, sigma0, sigma0 / fc)`` for the compiled plant step
+        (:mod:`opfric.sim._kernel`), or ``None`` if it does not know this model."""
+        return None
+
     def __repr__(self) -> str:
         args = ", ".join(f"{name}={arr.tolist()}" for name, arr in self._parameters.items())
         return f"{type(self).__name__}({args})"

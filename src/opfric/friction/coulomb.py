@@ -63,6 +63,9 @@ class ViscousCoulombFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+        return 1, self.fv, self.fc, EMPTY_STATE, EMPTY_STATE
+
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``Fv v + Fc sign(v)`` [N m], shape (n,)."""
         return self.force(EMPTY_STATE, v)

@@ -102,6 +102,9 @@ class DahlFriction(FrictionModel):
         """
         return relax(z, self._psi_per_speed * np.abs(v), v, h)
 
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+        return 2, self.fv, self.fc, self.sigma0, self._psi_per_speed
+
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``fc sign(v) + fv v`` [N m], the limit of (3), shape (n,)."""
         result: FloatArray = self._fc * np.sign(v) + self._fv * v

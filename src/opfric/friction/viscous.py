@@ -54,6 +54,9 @@ class ViscousFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+        return 0, self.fv, EMPTY_STATE, EMPTY_STATE, EMPTY_STATE
+
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``Fv v`` [N m], shape (n,)."""
         return self.force(EMPTY_STATE, v)

@@ -9,13 +9,18 @@ is integrated over ``substeps`` steps of ``h = dt / substeps``, each a symmetric
 
 1. the friction state over ``h/2`` with the velocity held, by the model's exact,
    unconditionally stable :meth:`~opfric.friction.base.FrictionModel.step`;
-2. the mechanics ``(q, qd)`` over ``h`` by classical Runge-Kutta 4 with ``z`` held,
-   the joint accelerations from Pinocchio's ABA;
+2. the mechanics ``(q, qd)`` over ``h`` by the explicit midpoint rule (Runge-Kutta 2)
+   with ``z`` held, the joint accelerations from Pinocchio's ABA;
 3. the friction state over ``h/2`` again, with the new velocity.
 
-The splitting is second order in ``h`` and never unstable in the stiff bristle state,
-whatever the speed; its accuracy against a tight ``solve_ivp`` Radau reference is a
-tested property (``tests/test_simulator.py``).
+The splitting is second order in ``h`` (its error dominates: Runge-Kutta 4 in step 2
+gives no better accuracy than the midpoint rule, at twice the ABA calls) and never
+unstable in the stiff bristle state, whatever the speed. Its accuracy against a tight
+``solve_ivp`` Radau reference is a tested property (``tests/test_simulator.py``): at the
+default two substeps per 1 ms sample, a few micrometres at the Pelican's tip.
+
+With numba installed, the vector arithmetic between the ABA calls runs compiled
+(:mod:`opfric.sim._kernel`) for the friction models it knows.
 """
 
 from __future__ import annotations
@@ -24,10 +29,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, positive_scalar
-from ..control.controller import ResolvedAccelerationController
+from ..control.controller import BACKENDS, ResolvedAccelerationController
 from ..exceptions import (
     ChoiceError,
     DivergenceError,
@@ -53,6 +59,8 @@ class Plant:
         robot: the rigid-body model.
         friction: the joint friction model.
         substeps: splitting steps per control period.
+        backend: ``"auto"`` (compiled arithmetic when numba is installed and knows the
+            friction model), ``"numba"`` or ``"numpy"``.
         integrator: ``"splitting"`` (the default, see the module docstring) or
             ``"radau"``, the reference: ``scipy.integrate.solve_ivp`` (Radau, rtol 1e-10)
             over every control period, slow and tight.
@@ -65,6 +73,7 @@ class Plant:
         *,
         substeps: int = 2,
         integrator: str = "splitting",
+        backend: str = "auto",
     ) -> None:
         if friction.n_joints != robot.nv:
             raise ShapeError(
@@ -78,6 +87,8 @@ class Plant:
         self.friction = friction
         self.substeps = int(substeps)
         self.integrator = integrator
+        self._spec = friction.kernel_spec()
+        self.backend = _plant_backend(backend, self._spec is not None, friction)
 
     def acceleration(
         self, q: FloatArray, v: FloatArray, z: FloatArray, tau: FloatArray
@@ -91,21 +102,56 @@ class Plant:
         """The state after ``dt`` [s] with ``tau`` held (see the module docstring)."""
         if self.integrator == "radau":
             return self._advance_reference(q, v, z, tau, dt)
+        if self.backend == "numba":
+            return self._advance_compiled(q, v, z, tau, dt)
+        return self._advance_numpy(q, v, z, tau, dt)
+
+    def _advance_numpy(
+        self, q: FloatArray, v: FloatArray, z: FloatArray, tau: FloatArray, dt: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         h = dt / self.substeps
         half = 0.5 * h
         step, acc, integrate = self.friction.step, self.acceleration, self.robot.integrate
         for _ in range(self.substeps):
             z = step(z, v, half)
             a1 = acc(q, v, z, tau)
-            v2 = v + half * a1
-            a2 = acc(integrate(q, half * v), v2, z, tau)
-            v3 = v + half * a2
-            a3 = acc(integrate(q, half * v2), v3, z, tau)
-            v4 = v + h * a3
-            a4 = acc(integrate(q, h * v3), v4, z, tau)
-            q = integrate(q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
-            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            v_mid = v + half * a1
+            a2 = acc(integrate(q, half * v), v_mid, z, tau)
+            q = integrate(q, h * v_mid)
+            v = v + h * a2
             z = step(z, v, half)
+        return q, v, z
+
+    def _advance_compiled(
+        self, q: FloatArray, v: FloatArray, z: FloatArray, tau: FloatArray, dt: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        from ._kernel import axpy, relax_net_torque
+
+        assert self._spec is not None
+        kind, fv, fc, sigma0, pps = self._spec
+        model, data, aba = self.robot.model, self.robot.data, pin.aba
+        direct = self.robot.nq == self.robot.nv
+        q, v, z = q.copy(), v.copy(), z.copy()
+        net, v_mid, q_mid = np.empty_like(v), np.empty_like(v), np.empty_like(q)
+        h = dt / self.substeps
+        relax_h = 0.5 * h  # two half steps with the same v in a row make one whole step
+        for _ in range(self.substeps):
+            relax_net_torque(kind, z, v, relax_h, tau, fv, fc, sigma0, pps, net)
+            relax_h = h
+            a1 = aba(model, data, q, v, net)
+            axpy(v, 0.5 * h, a1, v_mid)
+            if direct:
+                axpy(q, 0.5 * h, v, q_mid)
+            else:
+                q_mid = self.robot.integrate(q, 0.5 * h * v)
+            relax_net_torque(kind, z, v_mid, 0.0, tau, fv, fc, sigma0, pps, net)
+            a2 = aba(model, data, q_mid, v_mid, net)
+            if direct:
+                axpy(q, h, v_mid, q)
+            else:
+                q = self.robot.integrate(q, h * v_mid)
+            axpy(v, h, a2, v)
+        relax_net_torque(kind, z, v, 0.5 * h, tau, fv, fc, sigma0, pps, net)
         return q, v, z
 
     def _advance_reference(
@@ -127,6 +173,40 @@ class Plant:
         return robot.integrate(q, x[:nv]), x[nv : 2 * nv].copy(), x[2 * nv :].copy()
 
 
+def _clip_torque(tau: FloatArray, limit: FloatArray, saturated: np.ndarray) -> bool:
+    """Clip tau to +-limit in place, marking clipped joints; False if tau is not finite."""
+    over = np.abs(tau) > limit
+    if over.any():
+        np.clip(tau, -limit, limit, out=tau)
+        saturated[:] = over
+    return bool(np.all(np.isfinite(tau)))
+
+
+def _within_speed(v: FloatArray, max_speed: float) -> bool:
+    return bool(np.all(np.abs(v) <= max_speed))
+
+
+def _plant_backend(backend: str, known: bool, friction: FrictionModel) -> str:
+    if backend not in BACKENDS:
+        raise ChoiceError("backend", backend, BACKENDS)
+    if backend == "numpy":
+        return backend
+    try:
+        from . import _kernel  # noqa: F401
+    except ImportError:
+        available = False
+    else:
+        available = True
+    if available and known:
+        return "numba"
+    if backend == "numba":
+        raise InvalidInputError(
+            f"backend 'numba' needs numba installed and a friction model it knows; "
+            f"got {friction!r} (use backend='numpy')"
+        )
+    return "numpy"
+
+
 def simulate(
     robot: Robot,
     controller: ResolvedAccelerationController,
@@ -139,6 +219,7 @@ def simulate(
     sensor: Sensor | None = None,
     substeps: int = 2,
     integrator: str = "splitting",
+    backend: str = "auto",
     torque_limit: bool = True,
     max_speed: float = 100.0,
     check_singularity: bool = True,
@@ -161,6 +242,7 @@ def simulate(
         sensor: :class:`IdealSensor` (default) or :class:`EncoderSensor`.
         substeps: plant steps per control period.
         integrator: ``"splitting"`` or the slow reference ``"radau"`` (see :class:`Plant`).
+        backend: the plant's arithmetic, ``"auto"``, ``"numba"`` or ``"numpy"``.
         torque_limit: clip torques to the robot's effort limits.
         max_speed: a joint faster than this [rad/s] counts as divergence.
         check_singularity: stop at a kinematic singularity of the task.
@@ -176,7 +258,7 @@ def simulate(
         raise ShapeError("controller", (controller.robot.nv,), f"a controller for nv = {robot.nv}")
     if controller.y_desired is None:
         raise InvalidInputError("the controller has no target: call controller.set_target(y_d)")
-    plant = Plant(robot, friction, substeps=substeps, integrator=integrator)
+    plant = Plant(robot, friction, substeps=substeps, integrator=integrator, backend=backend)
     sensor = sensor if sensor is not None else IdealSensor()
     q = robot.check_q(q0, "q0")
     v = np.zeros(robot.nv) if v0 is None else robot.check_v(v0, "v0")
@@ -233,6 +315,10 @@ def simulate(
             traj.save(out)
         return traj
 
+    clip, speed_ok = _clip_torque, _within_speed
+    if plant.backend == "numba":
+        from ._kernel import clip_torque as clip
+        from ._kernel import within_speed as speed_ok
     sensor.reset(robot, q, v, dt)
     q_meas, v_meas = sensor.measure(q, v)
     controller.reset(q_meas, v_meas)
@@ -242,25 +328,20 @@ def simulate(
             if k:
                 q_meas, v_meas = sensor.measure(q, v)
             tau = controller.step(q_meas, v_meas)
-            state = controller.last_state
-            assert state is not None
-            y = state.y if sensor.ideal else task.output(q)
+            y = controller.last_output if sensor.ideal else task.output(q)
             rows_t[k] = k * dt
             rows_q[k], rows_v[k], rows_y[k], rows_z[k] = q, v, y, z
             rows_zh[k] = controller.last_z_hat
-            sat = np.abs(tau) > limit
-            if sat.any():
-                tau = np.clip(tau, -limit, limit)
-                rows_sat[k] = sat
+            finite = clip(tau, limit, rows_sat[k])
             rows_tau[k] = tau
             if check_singularity:
-                task.check_singularity(state, q_meas)
-            if not np.all(np.isfinite(tau)):
+                controller.check_singularity(q_meas)
+            if not finite:
                 raise DivergenceError(f"non-finite torque {tau.tolist()} at t = {k * dt:.4f} s")
             if k == n_samples - 1:
                 break
             q, v, z = plant.advance(q, v, z, tau, dt)
-            if not (np.all(np.isfinite(v)) and np.abs(v).max() <= max_speed):
+            if not speed_ok(v, max_speed):
                 raise DivergenceError(
                     f"joint velocity {v.tolist()} [rad/s] beyond max_speed = {max_speed} at "
                     f"t = {(k + 1) * dt:.4f} s"

@@ -72,6 +72,10 @@ class Task(ABC):
     def evaluate(self, terms: FrameTerms) -> TaskState:
         """Output, analytical Jacobian and (if ``terms`` has it) dJ/dt, from one pass."""
 
+    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
+        """``(kind, rows)`` for the compiled control step, or ``None`` if unknown."""
+        return None
+
     # --- convenience wrappers (each runs a kinematics pass) ---------------------------
 
     def state(self, q: ArrayLike, v: ArrayLike | None = None) -> TaskState:

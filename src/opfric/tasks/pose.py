@@ -104,5 +104,8 @@ class PoseTask(Task):
         y = np.concatenate((terms.position, rpy))
         return TaskState(y=y, jacobian=J, jacobian_dot=jdot, geometric=Jg)
 
+    def kernel_spec(self) -> tuple[int, np.ndarray]:
+        return 1, np.zeros(0, dtype=np.int64)
+
     def __repr__(self) -> str:
         return f"PoseTask(orientation={self.orientation!r}, frame={self.frame!r})"

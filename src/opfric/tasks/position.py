@@ -53,5 +53,8 @@ class PositionTask(Task):
         jdot = None if terms.jacobian_dot is None else terms.jacobian_dot[rows]
         return TaskState(y=terms.position[rows], jacobian=J, jacobian_dot=jdot, geometric=J)
 
+    def kernel_spec(self) -> tuple[int, np.ndarray]:
+        return 0, self._rows.astype(np.int64)
+
     def __repr__(self) -> str:
         return f"PositionTask(axes={self.axes!r}, frame={self.frame!r})"
