@@ -32,6 +32,13 @@ from .exceptions import (
 )
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+# the hot path's Pinocchio functions, looked up once
+_jacobians_time_variation = pin.computeJointJacobiansTimeVariation
+_crba = pin.crba
+_nonlinear_effects = pin.nonLinearEffects
+_update_frame_placement = pin.updateFramePlacement
+_frame_jacobian = pin.getFrameJacobian
+_frame_jacobian_time_variation = pin.getFrameJacobianTimeVariation
 
 
 @dataclass(frozen=True)
@@ -376,15 +383,15 @@ class Robot:
         """
         model, data = self.model, self.data
         fid = self.tip_id if frame_id is None else frame_id
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.crba(model, data, q)
-        pin.nonLinearEffects(model, data, q, v)
-        placement = pin.updateFramePlacement(model, data, fid)
+        _jacobians_time_variation(model, data, q, v)
+        _crba(model, data, q)
+        _nonlinear_effects(model, data, q, v)
+        placement = _update_frame_placement(model, data, fid)
         return (
             placement.translation,
             placement.rotation,
-            pin.getFrameJacobian(model, data, fid, _LWA),
-            pin.getFrameJacobianTimeVariation(model, data, fid, _LWA),
+            _frame_jacobian(model, data, fid, _LWA),
+            _frame_jacobian_time_variation(model, data, fid, _LWA),
             data.M,
             data.nle,
         )

@@ -41,8 +41,9 @@ _NO_PARAMETERS: FloatArray = np.zeros(0)
 class KernelSpec(NamedTuple):
     """What the compiled control step needs of a compensation.
 
-    ``x`` and ``v_last`` are the compensation's live state arrays, updated in place by
-    the compiled step; unused parameters are empty arrays.
+    ``state`` is the compensation's live state, rows ``x`` and ``v_last`` of shape
+    (2, n), updated in place by the compiled step (``None`` for static ones); unused
+    parameters are empty arrays.
     """
 
     kind: int
@@ -51,8 +52,7 @@ class KernelSpec(NamedTuple):
     sigma0: FloatArray = _NO_PARAMETERS
     k0: FloatArray = _NO_PARAMETERS
     psi_per_speed: FloatArray = _NO_PARAMETERS
-    x: FloatArray = _NO_PARAMETERS
-    v_last: FloatArray = _NO_PARAMETERS
+    state: FloatArray | None = None
 
 
 class Compensation(ABC):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import Any
 
@@ -65,8 +66,8 @@ class ResolvedAccelerationController:
         self.task = task
         self.robot = task.robot
         n = task.dim
-        self.kp = gain_matrix("kp", kp, n)  # (n, n) [1/s^2]
-        self.kv = gain_matrix("kv", kv, n)  # (n, n) [1/s]
+        self._kp = gain_matrix("kp", kp, n)  # (n, n) [1/s^2]
+        self._kv = gain_matrix("kv", kv, n)  # (n, n) [1/s]
         self.compensation = compensation if compensation is not None else NoCompensation()
         if self.compensation.n_joints not in (None, self.robot.nv):
             raise ShapeError(
@@ -78,22 +79,85 @@ class ResolvedAccelerationController:
         self.check_margins = check_margins
         self.y_desired: FloatArray | None = None
         self.q_desired: FloatArray | None = None
-        #: output, pose error, resolved acceleration and z_hat of the last step
         self._last_state: TaskState | None = None
-        self._task_spec = task.kernel_spec() or (0, np.zeros(0, dtype=np.int64))
+        self._task_kind, self._rows = task.kernel_spec() or (0, np.zeros(0, dtype=np.int64))
+        self._frame_id = task.frame_id
         self._min_cos_pitch = getattr(task, "_min_cos_pitch", 0.0)
-        self.last_error = np.zeros(n)
-        self.last_u = np.zeros(n)
-        self.last_z_hat = np.zeros(self.compensation.state_dim)
-        self.last_output = np.zeros(n)
+        # results of the last step, rows: tau, u, y, ytilde, z_hat, then scratch
+        self._out = np.zeros((8, n))
         self.backend = self._choose_backend(backend)
+        self._J6: FloatArray | None = None
+        self._cond1 = np.inf
         if self.backend == "numba":
-            self._tau = np.zeros(n)
-            self._Ja = np.zeros((n, n))
-            self._work = np.zeros((n, n))
-            self._J6: FloatArray | None = None
-            self._cond1 = np.inf
-            self._spec = self.compensation.kernel_spec()
+            from ._kernel import step_kernel
+
+            self._kernel = step_kernel
+            self._mats = np.zeros((3, n, n))  # analytical J, LU work
+            self._piv = np.zeros(n, dtype=np.int64)
+            self._pack()
+
+    # --- results of the last step (views, overwritten by the next step) ---------------
+
+    @property
+    def last_output(self) -> FloatArray:
+        """y = h(q) at the last step, shape (dim,)."""
+        row: FloatArray = self._out[2]
+        return row
+
+    @property
+    def last_error(self) -> FloatArray:
+        """The pose error y_d - y at the last step, shape (dim,)."""
+        row: FloatArray = self._out[3]
+        return row
+
+    @property
+    def last_u(self) -> FloatArray:
+        """The resolved joint acceleration u of the last step [rad/s^2], shape (nv,)."""
+        row: FloatArray = self._out[1]
+        return row
+
+    @property
+    def last_z_hat(self) -> FloatArray:
+        """The friction state estimate used in the last torque, shape (state_dim,)."""
+        row: FloatArray = self._out[4, : self.compensation.state_dim]
+        return row
+
+    @property
+    def kp(self) -> FloatArray:
+        """Kp [1/s^2], (n, n); set with a scalar, diagonal or matrix."""
+        return self._kp
+
+    @kp.setter
+    def kp(self, value: ArrayLike) -> None:
+        self._kp = gain_matrix("kp", value, self.task.dim)
+        self._pack()
+
+    @property
+    def kv(self) -> FloatArray:
+        """Kv [1/s], (n, n); set with a scalar, diagonal or matrix."""
+        return self._kv
+
+    @kv.setter
+    def kv(self, value: ArrayLike) -> None:
+        self._kv = gain_matrix("kv", value, self.task.dim)
+        self._pack()
+
+    def _pack(self) -> None:
+        """Gather what the compiled step reads: constants and the observer's live state."""
+        if self.backend != "numba":
+            return
+        from ._kernel import pack_parameters
+
+        spec = self.compensation.kernel_spec()
+        assert spec is not None  # checked by _choose_backend
+        n = self.task.dim
+        y_d = self.y_desired if self.y_desired is not None else np.zeros(n)
+        self._comp_kind = spec.kind
+        self._params = pack_parameters(
+            y_d, self._kp, self._kv, spec.fv, spec.fc, spec.sigma0, spec.k0,
+            spec.psi_per_speed, self.dt,
+        )  # fmt: skip
+        self._state = spec.state if spec.state is not None else np.zeros((2, n))
 
     def _choose_backend(self, backend: str) -> str:
         if backend not in BACKENDS:
@@ -135,6 +199,7 @@ class ResolvedAccelerationController:
         guess = q_guess if q_guess is not None else getattr(self, "_q_reset", None)
         self.q_desired = self.task.inverse_kinematics(y_d, guess)
         self.y_desired = y_d
+        self._pack()
 
     def reset(
         self, q: ArrayLike, v: ArrayLike | None = None, *, z_hat0: ArrayLike | None = None
@@ -144,9 +209,8 @@ class ResolvedAccelerationController:
         vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
         self._q_reset = qq
         self.compensation.reset(vv, z_hat0)
-        self.last_z_hat = self.compensation.z_hat.copy()
-        if self.backend == "numba":
-            self._spec = self.compensation.kernel_spec()
+        self._out[4, : self.compensation.state_dim] = self.compensation.z_hat
+        self._pack()
         if self.check_margins and self.compensation.state_dim:
             from .certificate import certificate
 
@@ -161,11 +225,12 @@ class ResolvedAccelerationController:
         Inputs are not validated here (this is the real-time path): pass arrays of shape
         (nq,) and (nv,).
         """
-        if self.y_desired is None:
+        y_d = self.y_desired
+        if y_d is None:
             raise InvalidInputError("set_target(y_desired) must be called before step()")
         if self.backend == "numba":
             return self._step_compiled(q, v)
-        return self._step_numpy(q, v, self.y_desired)
+        return self._step_numpy(q, v, y_d)
 
     def _step_numpy(self, q: FloatArray, v: FloatArray, y_d: FloatArray) -> FloatArray:
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
@@ -178,45 +243,35 @@ class ResolvedAccelerationController:
         u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
         comp = self.compensation
         tau: FloatArray = terms.mass_matrix @ u + terms.nonlinear + comp.torque(v)
+        out = self._out
         if comp.state_dim:
-            self.last_z_hat = comp.z_hat.copy()
+            out[4, : comp.state_dim] = comp.z_hat
         comp.advance(v, u, self.dt)
         self._last_state = state
-        self.last_output, self.last_error, self.last_u = state.y, error, u
+        out[1], out[2], out[3] = u, state.y, error
         return tau
 
     def _step_compiled(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        from ._kernel import step_kernel
-
-        kind, rows = self._task_spec
-        position, rotation, J6, dJ6, M, nle = self.robot.compute_terms_raw(q, v, self.task.frame_id)
-        spec, y_d = self._spec, self.y_desired
-        assert spec is not None  # set by __init__ and reset()
-        assert y_d is not None  # checked by step()
-        y, err, u, zh = (
-            np.empty_like(self.last_output),
-            self.last_error,
-            self.last_u,
-            self.last_z_hat,
-        )
-        self._cond1 = step_kernel(
-            kind, rows, position, rotation, J6, dJ6, M, nle, v, y_d, self.kp, self.kv,
-            spec.kind, spec.fv, spec.fc, spec.sigma0, spec.k0, spec.psi_per_speed, spec.x,
-            spec.v_last, self.dt, self._tau, u, y, err, zh, self._Ja, self._work,
+        position, rotation, J6, dJ6, M, nle = self.robot.compute_terms_raw(q, v, self._frame_id)
+        out = self._out
+        self._cond1 = self._kernel(
+            self._task_kind, self._comp_kind, self._rows, position, rotation, J6, dJ6, M, nle,
+            v, self._params, self._state, out, self._mats, self._piv,
         )  # fmt: skip
-        self.last_output = y
         self._J6 = J6
         self._last_state = None
-        if kind == TASK_POSE_RPY and abs(np.cos(y[4])) < self._min_cos_pitch:
-            self._raise_representation_singularity(q, y)
-        return self._tau.copy()
+        if self._task_kind == TASK_POSE_RPY and abs(math.cos(out[2, 4])) < self._min_cos_pitch:
+            self.task.state(q)  # raises RepresentationSingularityError with q and cond(E)
+        tau: FloatArray = out[0].copy()
+        return tau
 
     @property
     def last_state(self) -> TaskState | None:
         """Output and analytical Jacobian of the last step (``jacobian_dot`` may be None)."""
         if self._last_state is None and self.backend == "numba" and self._J6 is not None:
-            geometric = self._Ja.copy() if self._task_spec[0] == TASK_POSITION else self._J6
-            self._last_state = TaskState(self.last_output, self._Ja.copy(), None, geometric)
+            Ja = self._mats[0].copy()
+            geometric = Ja if self._task_kind == TASK_POSITION else self._J6
+            self._last_state = TaskState(self.last_output.copy(), Ja, None, geometric)
         return self._last_state
 
     def check_singularity(self, q: FloatArray) -> None:
@@ -231,9 +286,6 @@ class ResolvedAccelerationController:
         state = self.last_state
         if state is not None:
             self.task.check_singularity(state, q)
-
-    def _raise_representation_singularity(self, q: FloatArray, y: FloatArray) -> None:
-        self.task.state(q)  # raises RepresentationSingularityError with q and cond(E)
 
     def settings(self) -> dict[str, Any]:
         """The controller's parameters, as plain data (saved with a trajectory)."""

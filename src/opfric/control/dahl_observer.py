@@ -69,8 +69,9 @@ class DahlObserver(Compensation):
         self._sigma0 = dahl.sigma0  # (n,) [N m/rad]
         self._fv = dahl.fv  # (n,) [N m s/rad]
         self._psi_per_speed = dahl.sigma0 / dahl.fc  # (n,) [1/rad]: Psi = this * |v|
-        self._x = np.zeros(n)  # (n,) observer state [rad]
-        self._v_last = np.zeros(n)  # (n,) [rad/s]: v of the last reset() or torque()
+        self._state = np.zeros((2, n))  # x and v_last, one array for the compiled step
+        self._x: FloatArray = self._state[0]  # (n,) observer state [rad]
+        self._v_last: FloatArray = self._state[1]  # (n,) [rad/s]: v of the last reset/torque
 
     @property
     def n_joints(self) -> int:
@@ -158,8 +159,7 @@ class DahlObserver(Compensation):
             sigma0=self._sigma0,
             k0=self._k0,
             psi_per_speed=self._psi_per_speed,
-            x=self._x,
-            v_last=self._v_last,
+            state=self._state,
         )
 
     def euler_speed_limit(self, dt: float) -> FloatArray:
