@@ -28,7 +28,7 @@ bench: $(STAMP)
 	$(BIN)/opfric bench
 
 figures: $(STAMP)
-	$(BIN)/opfric reproduce --out docs/figures
+	$(BIN)/opfric reproduce --out docs/figures --no-data
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,194 @@
+"""Documented defaults for arms without a data file (``ur5``, ``kinova``, a URDF, ...).
+
+A bundled robot's data file (``robots/NAME/NAME.toml``) supplies its friction, gains,
+start and target. Any other arm gets the values below, all in this one place, and the
+command line says so with a warning line. They are assumptions of a plausible size,
+not identified values:
+
+- friction: Dahl (2)-(3) with the Coulomb level ``fc_i`` = :data:`COULOMB_FRACTION`
+  of joint ``i``'s effort limit (:data:`COULOMB_WITHOUT_LIMIT` if the URDF gives none),
+  a presliding length ``fc / sigma0`` of :data:`PRESLIDING_LENGTH`, and
+  ``fv = VISCOUS_PER_COULOMB * fc``;
+- gains: ``Kp = KP``, ``Kv = KV`` on every component, and the observer gain ``K0`` that
+  gives each joint the error decay :data:`OBSERVER_RATE` at the start
+  (:func:`~opfric.control.observer_gains_for_rate`);
+- task: :class:`~opfric.PoseTask` (position + roll-pitch-yaw) for a 6-DOF arm,
+  :class:`~opfric.PositionTask` on ``"xyz"`` for 3 DOF, and for 2 DOF on the two world
+  axes of the plane of motion (the revolute joints' axes point along the third one);
+- start: the angles of :data:`KNOWN_POSES` for arms listed there (the UR family), else
+  the neutral configuration if it is not singular, else the first of
+  :data:`START_TRIES` seeded random configurations (seed :data:`START_SEED`, joint
+  limits shrunk by :data:`START_MARGIN`) whose Jacobian has a condition number below
+  :data:`START_MAX_CONDITION`;
+- target: the output at the goal angles of :data:`KNOWN_POSES`, else the output after
+  moving every joint by :data:`TARGET_OFFSET` from the start (if that is not singular).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..control.certificate import observer_gains_for_rate
+from ..exceptions import InvalidInputError, SingularityError
+from ..friction import DahlFriction, LuGreFriction
+from ..robot import Robot
+from ..tasks import PoseTask, PositionTask, Task
+
+#: presliding length fc / sigma0 [rad]
+PRESLIDING_LENGTH = 2e-3
+#: Coulomb level as a fraction of the joint's effort limit
+COULOMB_FRACTION = 0.02
+#: Coulomb level [N m] of a joint whose URDF gives no effort limit
+COULOMB_WITHOUT_LIMIT = 1.0
+#: fv = VISCOUS_PER_COULOMB * fc [N m s/rad per N m]
+VISCOUS_PER_COULOMB = 0.2
+#: observer error decay rate used to choose K0 [1/s]
+OBSERVER_RATE = 60.0
+#: proportional gain [1/s^2] and derivative gain [1/s] on every output component
+KP = 60.0
+KV = 25.0
+#: sampling period [s]
+DT = 1e-3
+#: simulated time [s]
+DURATION = 5.0
+#: encoder resolution [counts per revolution] (the Pelican's assumed value, PELICAN.md)
+COUNTS_PER_REV = 655_360
+
+#: LuGre plant built from the Dahl data: fs = LUGRE_STICTION_RATIO * fc, Stribeck
+#: velocity LUGRE_STRIBECK_VELOCITY [rad/s], no bristle damping (sigma1 = 0), sigma2 = fv
+LUGRE_STICTION_RATIO = 1.3
+LUGRE_STRIBECK_VELOCITY = 0.01
+
+#: start and goal joint angles [rad] for arms whose neutral configuration is singular
+KNOWN_POSES: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    name: ((0.2, -1.2, 1.4, -1.3, -1.4, 0.3), (0.5, -1.0, 1.1, -1.5, -1.2, 0.6))
+    for name in ("ur3", "ur3_limited", "ur5", "ur5_limited", "ur10", "ur10_limited")
+}
+START_MAX_CONDITION = 100.0
+START_SEED = 0
+START_MARGIN = 0.2  # [rad]
+START_TRIES = 200
+TARGET_OFFSET = 0.2  # [rad] per joint
+
+
+def default_friction(robot: Robot) -> DahlFriction:
+    """The default Dahl friction of ``robot`` (see the module docstring)."""
+    limit = robot.effort_limit
+    fc = np.where((limit > 0) & np.isfinite(limit), COULOMB_FRACTION * limit, COULOMB_WITHOUT_LIMIT)
+    return DahlFriction(sigma0=fc / PRESLIDING_LENGTH, fc=fc, fv=VISCOUS_PER_COULOMB * fc)
+
+
+def default_observer_gains(robot: Robot, q: FloatArray, friction: DahlFriction) -> FloatArray:
+    """K0 giving every joint the decay :data:`OBSERVER_RATE` at ``q`` [s rad/(kg m^2)]."""
+    return observer_gains_for_rate(robot, q, friction.sigma0, rate=OBSERVER_RATE)
+
+
+def lugre_from_dahl(friction: DahlFriction) -> LuGreFriction:
+    """A LuGre plant with the Dahl data's sigma0, fc and fv, and a Stribeck bump.
+
+    ``fs = LUGRE_STICTION_RATIO fc``, ``vs = LUGRE_STRIBECK_VELOCITY``, ``sigma1 = 0``,
+    ``sigma2 = fv``: the controller's Dahl model then misses the stiction bump.
+    """
+    return LuGreFriction(
+        sigma0=friction.sigma0,
+        sigma1=0.0,
+        sigma2=friction.fv,
+        fc=friction.fc,
+        fs=LUGRE_STICTION_RATIO * friction.fc,
+        vs=LUGRE_STRIBECK_VELOCITY,
+        n_joints=friction.n_joints,
+    )
+
+
+def default_task(robot: Robot, *, q: FloatArray | None = None) -> Task:
+    """The default task of ``robot`` (see the module docstring).
+
+    Raises:
+        InvalidInputError: no default task for this number of joints.
+    """
+    if robot.nv == 6:
+        return PoseTask(robot, orientation="rpy")
+    if robot.nv == 3:
+        return PositionTask(robot, axes="xyz")
+    if robot.nv == 2:
+        jac = robot.frame_terms(robot.neutral() if q is None else q).jacobian  # (6, 2)
+        turning = np.abs(jac[3:]).sum(axis=1)  # (3,): joint axes along each world axis
+        if turning.max() > 0:  # revolute joints: drop the world axis they turn about
+            keep = [k for k in range(3) if k != int(np.argmax(turning))]
+        else:  # prismatic joints: keep the two axes they move along most
+            keep = sorted(np.argsort(np.abs(jac[:3]).sum(axis=1))[1:].tolist())
+        return PositionTask(robot, axes="".join("xyz"[k] for k in keep))
+    raise InvalidInputError(
+        f"no default task for robot {robot.name!r} with nv = {robot.nv} joints: opfric "
+        "handles non-redundant arms (a pose task for 6 joints, a position task for 2 or 3); "
+        "lock joints with load_robot(..., locked_joints=[...])"
+    )
+
+
+def _is_regular(task: Task, q: FloatArray, max_condition: float) -> bool:
+    try:
+        state = task.check(q)
+    except SingularityError:
+        return False
+    return task.condition_number(state) < max_condition
+
+
+def _draw_angles(robot: Robot, rng: np.random.Generator) -> FloatArray:
+    """Uniform joint angles in the limits shrunk by :data:`START_MARGIN`, in [-pi, pi]
+    where a joint has no usable limits (none, or a range narrower than the margins)."""
+    lower, upper = robot.position_limits
+    angles = np.empty(robot.nv)
+    for i in range(1, robot.model.njoints):
+        joint = robot.model.joints[i]
+        lo, hi = -np.pi, np.pi
+        if joint.nq == 1:
+            lo = max(lo, float(lower[joint.idx_q]) + START_MARGIN)
+            hi = min(hi, float(upper[joint.idx_q]) - START_MARGIN)
+            if not lo < hi:
+                lo, hi = -np.pi, np.pi
+        angles[joint.idx_v] = rng.uniform(lo, hi)
+    return angles
+
+
+def default_start(robot: Robot, task: Task) -> FloatArray:
+    """A non-singular default start configuration ``q`` (see the module docstring).
+
+    Raises:
+        InvalidInputError: no configuration tried is regular enough.
+    """
+    known = KNOWN_POSES.get(robot.name)
+    if known is not None and robot.nv == len(known[0]):
+        return robot.q_from_angles(known[0])
+    neutral = robot.neutral()
+    if _is_regular(task, neutral, START_MAX_CONDITION):
+        return neutral
+    rng = np.random.default_rng(START_SEED)
+    for _ in range(START_TRIES):
+        q = robot.q_from_angles(_draw_angles(robot, rng))
+        if _is_regular(task, q, START_MAX_CONDITION):
+            return q
+    raise InvalidInputError(
+        f"found no start configuration of robot {robot.name!r} with a Jacobian condition "
+        f"number below {START_MAX_CONDITION:g} in {START_TRIES} tries: give --q0 or --start, "
+        f"or check the tip frame {robot.tip!r} (--tip): it must move with every joint"
+    )
+
+
+def default_target(robot: Robot, task: Task, q_start: FloatArray) -> FloatArray:
+    """A default target output y_d for a run from ``q_start`` (see the module docstring).
+
+    Raises:
+        InvalidInputError: the default goal is singular: the caller must give a target.
+    """
+    known = KNOWN_POSES.get(robot.name)
+    if known is not None and robot.nv == len(known[1]):
+        q_goal = robot.q_from_angles(known[1])
+    else:
+        q_goal = robot.integrate(q_start, np.full(robot.nv, TARGET_OFFSET))
+    if not _is_regular(task, q_goal, START_MAX_CONDITION):
+        raise InvalidInputError(
+            f"robot {robot.name!r} has no regular default target: give --target "
+            f"({task.dim} numbers, the output of {task!r})"
+        )
+    return task.output(q_goal)

@@ -1,0 +1,248 @@
+"""The paper's Section V experiment: four controllers, two sensors, on the Pelican.
+
+Everything comes from the bundled data file ``robots/pelican/pelican.toml`` (through
+:func:`~opfric.experiments.scenario.build_scenario`): the start ``y(0)`` on the
+``q2 > 0`` branch, the target, ``Kp``, ``Kv``, ``K0``, the duration, the assumed Dahl
+friction of the plant, the sampling period, the encoder resolution, and the paper's
+reported steady states (``[reported]``) for comparison. The controllers are the plain
+law (no friction terms), (18) viscous, (17) viscous + Coulomb and (7)-(9) the Dahl
+observer; the sensors are ideal and a quantised encoder whose velocity is estimated
+from the quantised angle (backward difference by default).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..control.certificate import observer_rate
+from ..exceptions import ChoiceError, InvalidInputError
+from ..friction import DahlFriction
+from ..robot import load_robot
+from ..sim import Metrics, Trajectory
+from .diagnosis import Diagnosis, diagnose, measured_velocity
+from .scenario import COMPENSATIONS, CUTOFF_HZ, SENSORS, Scenario, build_scenario
+
+#: the bundled robot of the paper
+PAPER_ROBOT = "pelican"
+#: duration [s] and initial bristle deflection (fraction of fc/sigma0) of the observer check
+OBSERVER_CHECK_DURATION = 0.5
+OBSERVER_CHECK_DEFLECTION = 0.8
+
+
+@dataclass(frozen=True)
+class Reported:
+    """A steady state reported in the paper (on the real arm).
+
+    Attributes:
+        y: steady-state output [m].
+        rel_err: relative error per component (a fraction).
+    """
+
+    y: FloatArray
+    rel_err: FloatArray
+
+
+@dataclass(frozen=True)
+class ObserverCheck:
+    """The observer error of (11) against its proven bound ``c1 exp(-c2 t)``.
+
+    The paper's runs start with ``zhat(0) = z(0) = 0``, where the bound is 0 and what
+    remains is the sampling error. This companion run starts the plant's bristles
+    deflected (``z0``), the estimate at 0, and follows the error's decay.
+
+    Attributes:
+        t: sample times [s].
+        error: |zhat - z| [rad] of the companion run.
+        bound: ``c1 exp(-c2 t)`` [rad].
+        c1: ``sqrt(kappa(Sigma0 K0^-1)) |ztilde(0)|`` [rad].
+        c2: ``min_q lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(Sigma0 K0^-1)`` over the
+            configurations visited [1/s].
+        z0: the plant's initial bristle deflection [rad].
+    """
+
+    t: FloatArray
+    error: FloatArray
+    bound: FloatArray
+    c1: float
+    c2: float
+    z0: FloatArray
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """One run of the paper's experiment.
+
+    Attributes:
+        compensation: ``"none"``, ``"viscous"``, ``"coulomb"`` or ``"dahl"``.
+        sensor: ``"ideal"`` or ``"encoder"``.
+        trajectory: the run.
+        metrics: ``trajectory.metrics(window=1.0)``.
+        diagnosis: why it ended there (:func:`~opfric.experiments.diagnosis.diagnose`).
+        reported: the paper's numbers for this controller (``None`` for ``"none"``).
+        observer_check: for ``"dahl"``, the observer error against its bound.
+        seconds: wall-clock time of the run [s].
+    """
+
+    compensation: str
+    sensor: str
+    trajectory: Trajectory
+    metrics: Metrics
+    diagnosis: Diagnosis
+    reported: Reported | None
+    observer_check: ObserverCheck | None
+    seconds: float
+
+    @property
+    def name(self) -> str:
+        """``"COMPENSATION_SENSOR"``, the stem of this run's files."""
+        return f"{self.compensation}_{self.sensor}"
+
+    def as_json(self) -> dict[str, Any]:
+        """The ``reproduce --json`` entry: compensation, sensor, y_ss [m], rel_err, ripple [m]."""
+
+        def finite(values: FloatArray) -> list[float | None]:
+            return [float(v) if np.isfinite(v) else None for v in values]
+
+        return {
+            "compensation": self.compensation,
+            "sensor": self.sensor,
+            "y_ss": finite(self.metrics.y_ss),
+            "rel_err": finite(self.metrics.rel_err),
+            "ripple": finite(self.metrics.ripple),
+        }
+
+
+def paper_scenario(*, duration: float | None = None) -> Scenario:
+    """The paper's experiment as a :class:`~opfric.experiments.scenario.Scenario`.
+
+    Raises:
+        InvalidInputError: the bundled data file has no ``[experiment]`` table.
+    """
+    robot = load_robot(PAPER_ROBOT)
+    if "experiment" not in robot.info:
+        raise InvalidInputError(f"the data file of {PAPER_ROBOT!r} has no [experiment] table")
+    return build_scenario(robot, duration=duration)
+
+
+def reported_results(scenario: Scenario) -> dict[str, Reported]:
+    """The paper's steady states by compensation name, from the data file's ``[reported]``."""
+    table: dict[str, Any] = dict(scenario.robot.info.get("reported", {}))
+    return {
+        name: Reported(y=np.asarray(row["y"], float), rel_err=np.asarray(row["rel_err"], float))
+        for name, row in table.items()
+    }
+
+
+def observer_check(
+    scenario: Scenario,
+    *,
+    sensor: str = "ideal",
+    velocity: str = "backward",
+    cutoff_hz: float = CUTOFF_HZ,
+    duration: float = OBSERVER_CHECK_DURATION,
+    deflection: float = OBSERVER_CHECK_DEFLECTION,
+) -> ObserverCheck | None:
+    """Run the Dahl law with the plant's bristles deflected at the start and compare
+    |zhat - z| with ``c1 exp(-c2 t)`` (EQUATIONS.md, after (11)).
+
+    ``z0_i = +-deflection * fc_i / sigma0_i`` with alternating signs, ``zhat(0) = 0``.
+    Returns ``None`` when the plant has no bristle state.
+    """
+    plant = scenario.plant
+    if not isinstance(plant, DahlFriction):
+        return None
+    signs = np.where(np.arange(plant.n_joints) % 2 == 0, -1.0, 1.0)
+    z0 = deflection * plant.presliding_length * signs
+    traj = scenario.run(
+        "dahl",
+        sensor=sensor,
+        velocity=velocity,
+        cutoff_hz=cutoff_hz,
+        duration=min(duration, scenario.duration),
+        z0=z0,
+    )
+    sigma0, k0 = scenario.friction.sigma0, scenario.k0
+    robot = scenario.robot
+    step = max(1, len(traj) // 50)
+    c2 = min(observer_rate(robot.mass_matrix(q), sigma0, k0) for q in traj.q[::step])
+    ratio = sigma0 / k0
+    error = np.linalg.norm(traj.z_hat - traj.z, axis=1)
+    c1 = float(np.sqrt(ratio.max() / ratio.min()) * error[0])
+    return ObserverCheck(
+        t=traj.t, error=error, bound=c1 * np.exp(-c2 * traj.t), c1=c1, c2=float(c2), z0=z0
+    )
+
+
+def run_paper_experiments(
+    *,
+    sensors: Sequence[str] = SENSORS,
+    compensations: Sequence[str] = COMPENSATIONS,
+    duration: float | None = None,
+    velocity: str = "backward",
+    cutoff_hz: float = CUTOFF_HZ,
+    scenario: Scenario | None = None,
+    observer_checks: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> list[ExperimentResult]:
+    """Run the paper's experiment for every sensor and compensation.
+
+    Args:
+        sensors: any of ``"ideal"``, ``"encoder"``.
+        compensations: any of ``"none"``, ``"viscous"``, ``"coulomb"``, ``"dahl"``.
+        duration: simulated time [s] (default: the data file's, 5 s).
+        velocity: the encoder's velocity estimate, ``"backward"`` or ``"filtered"``.
+        cutoff_hz: cut-off of the ``"filtered"`` estimate [Hz].
+        scenario: the scenario (default: :func:`paper_scenario`).
+        observer_checks: add an :class:`ObserverCheck` to the Dahl runs.
+        progress: called with one line (``"[3/8] coulomb / ideal ..."``) before each run.
+
+    Returns:
+        One :class:`ExperimentResult` per (sensor, compensation), sensors outermost.
+
+    Raises:
+        ChoiceError: an unknown sensor or compensation.
+        SimulationError: a run stopped early (``SimulationInterruptedError`` on Ctrl-C).
+    """
+    for s in sensors:
+        if s not in SENSORS:
+            raise ChoiceError("sensor", s, SENSORS)
+    for c in compensations:
+        if c not in COMPENSATIONS:
+            raise ChoiceError("compensation", c, COMPENSATIONS)
+    scen = scenario if scenario is not None else paper_scenario(duration=duration)
+    dur = scen.duration if duration is None else duration
+    reported = reported_results(scen)
+    plan = [(s, c) for s in sensors for c in compensations]
+    results = []
+    for i, (sensor, comp) in enumerate(plan, start=1):
+        if progress is not None:
+            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
+        start = time.perf_counter()
+        traj = scen.run(comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=dur)
+        v_est = None
+        if sensor != "ideal":
+            v_est = measured_velocity(
+                scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
+            )
+        check = None
+        if comp == "dahl" and observer_checks:
+            check = observer_check(scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz)
+        results.append(
+            ExperimentResult(
+                compensation=comp,
+                sensor=sensor,
+                trajectory=traj,
+                metrics=traj.metrics(window=1.0),
+                diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
+                reported=reported.get(comp),
+                observer_check=check,
+                seconds=time.perf_counter() - start,
+            )
+        )
+    return results

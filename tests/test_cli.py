@@ -1,0 +1,348 @@
+"""The ``opfric`` command line, called in-process through ``main(argv)``."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import sys
+import types
+
+import numpy as np
+import pytest
+
+import opfric
+from opfric.cli import _viz_function, main
+from opfric.exceptions import RobotNotFoundError
+from opfric.experiments import defaults
+from opfric.robot import bundled_robot_data
+
+DATA = bundled_robot_data("pelican")
+TARGET = np.array(DATA["experiment"]["target"])
+RUNS = [(c, s) for s in ("ideal", "encoder") for c in ("none", "viscous", "coulomb", "dahl")]
+
+
+def _run(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    """``opfric reproduce --json`` over the paper's 5 s (the slow closed-loop pole of
+    y2, s^2 + 30 s + 55, is at 1.96/s: the mean over the last second of a run of T
+    seconds is within 1e-4 m of the target only for T > 4.8 s)."""
+    out = tmp_path_factory.mktemp("reproduce")
+    code, stdout, stderr = _run(["reproduce", "--json", "--out", str(out)])
+    return code, stdout, stderr, out
+
+
+def _by_run(reproduced) -> dict[tuple[str, str], dict]:
+    rows = json.loads(reproduced[1])["experiments"]
+    return {(r["compensation"], r["sensor"]): r for r in rows}
+
+
+def _error(row: dict) -> float:
+    return float(np.linalg.norm(TARGET - np.array(row["y_ss"])))
+
+
+def test_reproduce_json_is_one_object_on_stdout(reproduced):
+    code, stdout, stderr, _ = reproduced
+    assert code == 0
+    doc = json.loads(stdout)  # the whole of stdout is one JSON document
+    assert list(doc) == ["experiments"]
+    rows = doc["experiments"]
+    assert [(r["compensation"], r["sensor"]) for r in rows] == RUNS
+    for r in rows:
+        assert set(r) == {"compensation", "sensor", "y_ss", "rel_err", "ripple"}
+        assert all(len(r[k]) == 2 for k in ("y_ss", "rel_err", "ripple"))
+        rel = np.abs(TARGET - np.array(r["y_ss"])) / np.abs(TARGET)
+        np.testing.assert_allclose(r["rel_err"], rel, rtol=1e-12)
+    # the table and the progress went to stderr
+    assert "[8/8] dahl / encoder ..." in stderr
+    assert "Why (from the numbers" in stderr
+    assert "backward difference" in stderr
+
+
+def test_ideal_sensor_observer_reaches_target_and_viscous_is_held(reproduced):
+    runs = _by_run(reproduced)
+    assert _error(runs["dahl", "ideal"]) < 1e-4
+    assert runs["viscous", "ideal"]["rel_err"][0] > 0.05
+    assert runs["none", "ideal"]["rel_err"][0] > 0.05
+
+
+def test_encoder_sensor_ordering(reproduced):
+    runs = _by_run(reproduced)
+    errors = {c: _error(runs[c, "encoder"]) for c in ("viscous", "coulomb", "dahl")}
+    assert errors["dahl"] < errors["coulomb"] < errors["viscous"], errors
+    ripple = {c: np.linalg.norm(runs[c, "encoder"]["ripple"]) for c in ("coulomb", "dahl")}
+    assert ripple["dahl"] < ripple["coulomb"], ripple
+    assert ripple["coulomb"] > 1e-3  # it chatters around the target, by millimetres
+
+
+def test_reproduce_writes_files_per_run(reproduced):
+    out = reproduced[3]
+    runs = _by_run(reproduced)
+    for comp, sensor in RUNS:
+        traj = opfric.Trajectory.load(out / f"{comp}_{sensor}.npz")
+        assert traj.status == "complete"
+        assert traj.settings["robot"] == "pelican"
+        assert traj.settings["sensor"]["sensor"] == (
+            "IdealSensor" if sensor == "ideal" else "EncoderSensor"
+        )
+        # the JSON numbers are those of the saved run
+        np.testing.assert_allclose(traj.metrics(window=1.0).y_ss, runs[comp, sensor]["y_ss"])
+        png = (out / f"{comp}_{sensor}.png").read_bytes()
+        assert png.startswith(b"\x89PNG")
+        assert (out / f"{comp}_{sensor}_observer.png").exists() == (comp == "dahl")
+        if _viz_function("to_html") is not None:
+            assert (out / f"{comp}_{sensor}.html").stat().st_size > 0
+    assert (out / "summary.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_reproduce_table_explanations_follow_the_runs(reproduced):
+    stderr = reproduced[2]
+    why = {
+        int(line.split()[0]): line
+        for line in stderr.splitlines()
+        if line[:2].strip().isdigit() and ": " in line and "controller" not in line
+    }
+    assert len(why) >= 8
+    index = {run: i for i, run in enumerate(RUNS, start=1)}
+    assert " held: " in why[index["viscous", "ideal"]]
+    assert "by presliding friction" in why[index["viscous", "ideal"]]
+    assert " chattering: " in why[index["coulomb", "encoder"]]
+    assert "sign(qd) switches" in why[index["coulomb", "encoder"]]
+    assert "the observer removes the hold" in why[index["dahl", "ideal"]]
+    # the held distance quoted is the run's own
+    runs = _by_run(reproduced)
+    held_mm = f"{_error(runs['viscous', 'ideal']) * 1e3:.3g} mm"
+    assert held_mm in why[index["viscous", "ideal"]]
+
+
+def test_reproduce_no_data_writes_figures_only(tmp_path):
+    code, stdout, _ = _run(
+        ["reproduce", "--sensor", "ideal", "--duration", "0.3", "--no-data", "--out", str(tmp_path)]
+    )
+    assert code == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == sorted(
+        [f"{c}_ideal.png" for c in ("none", "viscous", "coulomb", "dahl")]
+        + ["dahl_ideal_observer.png", "summary.png"]
+    )
+    assert "y_ss [m]" in stdout  # without --json the table goes to stdout
+
+
+def test_simulate_pelican_writes_a_loadable_trajectory(tmp_path):
+    run, plot = tmp_path / "run.npz", tmp_path / "run.png"
+    code, stdout, stderr = _run(
+        [
+            "simulate", "--robot", "pelican", "--compensation", "coulomb", "--duration", "1",
+            "--out", str(run), "--plot", str(plot),
+        ]
+    )  # fmt: skip
+    assert code == 0, stderr
+    assert "warning" not in stderr  # the data file supplied everything
+    traj = opfric.Trajectory.load(run)
+    assert len(traj) == 1001
+    np.testing.assert_allclose(traj.y_desired[-1], TARGET)
+    np.testing.assert_allclose(traj.y[0], DATA["experiment"]["start"], atol=1e-9)
+    assert f"|y_d - y| = {traj.metrics().final_error:.3g}" in stdout
+    assert plot.read_bytes().startswith(b"\x89PNG")
+
+
+def test_simulate_flags_override_the_data_file(tmp_path):
+    run = tmp_path / "run.npz"
+    code, _, stderr = _run(
+        [
+            "simulate", "--robot", "pelican", "--compensation", "dahl", "--target", "0.2", "0.3",
+            "--kp", "30", "--kv", "12", "20", "--k0", "0.005", "--dt", "0.002",
+            "--duration", "0.5", "--sensor", "encoder", "--out", str(run),
+        ]
+    )  # fmt: skip
+    assert code == 0, stderr
+    traj = opfric.Trajectory.load(run)
+    np.testing.assert_allclose(traj.y_desired[-1], [0.2, 0.3])
+    assert traj.settings["kp"] == [[30.0, 0.0], [0.0, 30.0]]
+    assert traj.settings["kv"] == [[12.0, 0.0], [0.0, 20.0]]
+    assert traj.settings["dt"] == 0.002
+    assert "k0=[0.005, 0.005]" in traj.settings["compensation"]
+    assert traj.settings["sensor"]["counts_per_rev"] == DATA["sensor"]["counts_per_rev"]
+
+
+def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
+    run = tmp_path / "ur5.npz"
+    code, _, stderr = _run(
+        [
+            "simulate",
+            "--robot",
+            "ur5",
+            "--compensation",
+            "dahl",
+            "--duration",
+            "1",
+            "--out",
+            str(run),
+        ]
+    )
+    assert code == 0, stderr
+    assert stderr.startswith("opfric: warning: robot 'ur5' has no data")
+    assert "opfric.experiments.defaults" in stderr
+    traj = opfric.Trajectory.load(run)
+    start, goal = defaults.KNOWN_POSES["ur5"]
+    np.testing.assert_allclose(traj.q[0], ur5.q_from_angles(start))
+    task = opfric.PoseTask(ur5, orientation="rpy")
+    np.testing.assert_allclose(traj.y_desired[-1], task.output(ur5.q_from_angles(goal)))
+    fc = defaults.COULOMB_FRACTION * ur5.effort_limit
+    np.testing.assert_allclose(traj.settings["friction_parameters"]["fc"], fc)
+    # it moved towards the goal: the error shrank to under a fifth of the initial one
+    e = np.linalg.norm(traj.error, axis=1)
+    assert e[-1] < 0.2 * e[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["simulate", "--robot", "nosuch", "--compensation", "dahl"], "unknown robot 'nosuch'"),
+        (["simulate", "--robot", "pelican", "--compensation", "foo"], "invalid choice: 'foo'"),
+        (
+            ["simulate", "--robot", "pelican"],
+            "the following arguments are required: --compensation",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--target", "1", "2", "3"],
+            "target has shape (3,); expected (2,): x, z [m]",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--target", "2", "2"],
+            "inverse kinematics did not reach y = [2.0, 2.0]",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--kp", "-1"],
+            "kp must be positive definite",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--duration", "0"],
+            "duration must be a positive number; got 0.0",
+        ),
+        (
+            [
+                "simulate",
+                "--robot",
+                "pelican",
+                "--compensation",
+                "dahl",
+                "--start",
+                "0.3",
+                "0",
+                "--q0",
+                "1",
+                "1",
+            ],
+            "argument --q0: not allowed with argument --start",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--dt", "nan"],
+            "dt must be a positive number",
+        ),
+        (["simulate", "--robot", "panda", "--compensation", "dahl"], "no default task"),
+        (["reproduce", "--sensor", "laser"], "invalid choice: 'laser'"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_helpful_line(argv, message):
+    code, stdout, stderr = _run(argv)
+    assert code == 2
+    assert message in stderr
+    assert "Traceback" not in stderr
+    assert stdout == ""
+
+
+def test_unknown_robot_lists_the_known_names():
+    _, _, stderr = _run(["simulate", "--robot", "nosuch", "--compensation", "dahl"])
+    (line,) = stderr.splitlines()
+    assert line.startswith("opfric: error: ")
+    assert "'pelican'" in line
+    assert "'ur5'" in line
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_debug_shows_the_traceback(where):
+    argv = ["simulate", "--robot", "nosuch", "--compensation", "dahl"]
+    argv = ["--debug", *argv] if where == "before" else [*argv, "--debug"]
+    with pytest.raises(RobotNotFoundError):
+        _run(argv)
+
+
+def test_ctrl_c_saves_the_samples_so_far(tmp_path, monkeypatch):
+    from opfric.sim import simulator
+
+    advance = simulator.Plant.advance
+    calls = {"n": 0}
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 250:
+            raise KeyboardInterrupt
+        return advance(self, *args, **kwargs)
+
+    monkeypatch.setattr(simulator.Plant, "advance", interrupted)
+    run = tmp_path / "partial.npz"
+    code, _, stderr = _run(
+        ["simulate", "--robot", "pelican", "--compensation", "dahl", "--out", str(run)]
+    )
+    assert code == 130
+    assert "interrupted at t = 0.2490 s" in stderr
+    assert f"the 249 samples computed are saved in {run}" in stderr
+    traj = opfric.Trajectory.load(run)
+    assert (len(traj), traj.status) == (249, "interrupted")
+
+
+def test_play_refuses_corrupt_and_foreign_files(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip file")
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, a=np.zeros(3))
+    for path, reason in ((bad, "corrupt"), (foreign, "not an opfric trajectory")):
+        code, _, stderr = _run(["play", str(path)])
+        assert code == 2
+        assert f"opfric: error: cannot read trajectory file '{path}'" in stderr
+        assert reason in stderr
+    code, _, stderr = _run(["play", str(tmp_path / "missing.npz")])
+    assert (code, "no such file" in stderr) == (2, True)
+
+
+def test_play_reloads_the_robot_and_calls_the_viewer(tmp_path, monkeypatch, reproduced):
+    calls: list[tuple[str, object, object]] = []
+    fake = types.SimpleNamespace(
+        play=lambda robot, traj, *, speed: calls.append(("play", robot.name, speed)),
+        to_html=lambda robot, traj, path: calls.append(("to_html", robot.tip, path)) or path,
+    )
+    monkeypatch.setattr("opfric.cli.import_module", lambda name: fake)
+    npz = str(reproduced[3] / "dahl_ideal.npz")
+    assert _run(["play", npz, "--speed", "2"])[0] == 0
+    code, stdout, _ = _run(["play", npz, "--html", str(tmp_path / "p.html")])
+    assert code == 0
+    assert calls == [("play", "pelican", 2.0), ("to_html", "tip", str(tmp_path / "p.html"))]
+    assert f"wrote {tmp_path / 'p.html'}" in stdout
+
+
+def test_bench_is_wired_to_opfric_bench_main(monkeypatch):
+    seen = {}
+    module = types.ModuleType("opfric.bench")
+    module.main = lambda *, json_path, quick: seen.update(json_path=json_path, quick=quick) or 0
+    monkeypatch.setitem(sys.modules, "opfric.bench", module)
+    assert _run(["bench", "--json", "b.json", "--quick"])[0] == 0
+    assert seen == {"json_path": "b.json", "quick": True}
+    monkeypatch.setitem(sys.modules, "opfric.bench", None)  # import fails
+    code, _, stderr = _run(["bench"])
+    assert code == 2
+    assert "opfric bench needs opfric.bench.main" in stderr
+
+
+def test_help_exits_0():
+    code, stdout, _ = _run(["simulate", "--help"])
+    assert code == 0
+    assert "--compensation {none,viscous,coulomb,dahl}" in stdout
