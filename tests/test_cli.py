@@ -248,6 +248,14 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
             "dt must be a positive number",
         ),
         (["simulate", "--robot", "panda", "--compensation", "dahl"], "no default task"),
+        (
+            ["simulate", "--robot", "z1", "--lock", "joint4=abc", "--compensation", "dahl"],
+            "--lock 'joint4=abc': expected JOINT or JOINT=VALUE with a number",
+        ),
+        (
+            ["simulate", "--robot", "z1", "--lock", "wrist", "--compensation", "dahl"],
+            "joint 'wrist' not in the model; joints: 'joint1'",
+        ),
         (["reproduce", "--sensor", "laser"], "invalid choice: 'laser'"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
     ],

@@ -113,3 +113,29 @@ def test_whole_runs_agree(pelican):
     np.testing.assert_allclose(runs[0].y, runs[1].y, atol=1e-10)
     np.testing.assert_allclose(runs[0].z_hat, runs[1].z_hat, atol=1e-10)
     np.testing.assert_array_equal(runs[0].saturated, runs[1].saturated)
+
+
+def test_subclasses_with_their_own_maths_run_the_numpy_path(pelican):
+    class HalfObserver(opfric.DahlObserver):
+        def torque(self, v):
+            return 0.5 * super().torque(v)
+
+    class Shifted(opfric.PositionTask):
+        def evaluate(self, terms):
+            return super().evaluate(terms)
+
+    friction = plant()
+    task = opfric.PositionTask(pelican, axes="xz")
+    ctrl = opfric.ResolvedAccelerationController(
+        task, kp=55, kv=30, compensation=HalfObserver(friction, k0=[0.0075, 0.0025])
+    )
+    assert ctrl.backend == "numpy"
+    assert Shifted(pelican, axes="xz").kernel_spec() is None
+
+    class StiffDahl(opfric.DahlFriction):
+        def force(self, z, v):
+            return 2.0 * super().force(z, v)
+
+    stiff = StiffDahl(sigma0=[1500, 500], fc=[1.5, 0.5], fv=[0.5, 0.1])
+    assert Plant(pelican, stiff).backend == "numpy"
+    assert Plant(pelican, friction).backend == "numba"

@@ -149,3 +149,12 @@ def test_bad_q_shape_and_nan(pelican):
         pelican.gravity([0.0, np.nan])
     with pytest.raises(ShapeError, match="v has shape"):
         pelican.coriolis_matrix([0.0, 0.0], [1.0])
+
+
+def test_random_configuration_with_equal_limits(rng):
+    # double_pendulum's URDF gives lower = upper = 0: no limits
+    robot = opfric.load_robot("double_pendulum")
+    lower, upper = robot.position_limits
+    assert np.all(lower == upper)
+    qs = np.array([robot.random_configuration(rng, margin=0.1) for _ in range(50)])
+    assert qs.std(axis=0).min() > 0.5  # drawn over the circle, not stuck at 0

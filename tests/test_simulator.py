@@ -202,3 +202,26 @@ def test_margin_warning_names_joint_and_fix(pelican):
     ):
         ctrl.reset(q0)
     assert FRICTION["fc"][1] == 0.5
+
+
+def test_a_text_file_is_not_a_trajectory(tmp_path):
+    text = tmp_path / "notes.npz"
+    text.write_text("hello")
+    with pytest.raises(TrajectoryFileError, match=r"not an \.npz file"):
+        opfric.Trajectory.load(text)
+
+
+def test_locked_joints_are_saved_with_the_run(tmp_path, z1_3dof):
+    task = opfric.PositionTask(z1_3dof, axes="xyz")
+    ctrl = opfric.ResolvedAccelerationController(task, kp=50, kv=20)
+    q0 = z1_3dof.q_from_angles([0.1, 0.8, -0.9])
+    ctrl.set_target(task.output(z1_3dof.q_from_angles([0.2, 0.9, -1.0])), q_guess=q0)
+    friction = opfric.ViscousFriction(np.full(3, 0.1))
+    traj = opfric.simulate(z1_3dof, ctrl, friction=friction, q0=q0, duration=0.02)
+    back = opfric.Trajectory.load(traj.save(tmp_path / "z1.npz"))
+    locked = back.settings["locked_joints"]
+    assert locked == {"joint4": 0.3, "joint5": -0.2, "joint6": 0.1, "jointGripper": 0.0}
+    again = opfric.load_robot(
+        back.settings["robot"], tip=back.settings["tip"], locked_joints=locked
+    )
+    assert again.nv == 3

@@ -26,6 +26,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from .exceptions import (
+    InvalidInputError,
     OpfricError,
     SimulationError,
     SimulationInterruptedError,
@@ -128,7 +129,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .experiments.scenario import COMPENSATION_LABELS, describe_output
     from .robot import load_robot
 
-    robot = load_robot(args.robot, tip=args.tip)
+    robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
     scen = build_scenario(
         robot,
         target=args.target,
@@ -188,6 +189,20 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _locks(specs: Sequence[str] | None) -> dict[str, float | None]:
+    """``--lock JOINT`` (at neutral) or ``--lock JOINT=VALUE`` [rad or m]."""
+    locks: dict[str, float | None] = {}
+    for spec in specs or ():
+        name, sep, value = spec.partition("=")
+        try:
+            locks[name] = float(value) if sep else None
+        except ValueError:
+            raise InvalidInputError(
+                f"--lock {spec!r}: expected JOINT or JOINT=VALUE with a number"
+            ) from None
+    return locks
+
+
 # --- play and bench ----------------------------------------------------------------------
 
 
@@ -200,7 +215,12 @@ def _cmd_play(args: argparse.Namespace) -> int:
     if not isinstance(name, str) or not name:
         raise TrajectoryFileError(str(args.file), "its settings name no robot to replay it on")
     tip = traj.settings.get("tip")
-    robot = load_robot(name, tip=tip if isinstance(tip, str) else None)
+    locked = traj.settings.get("locked_joints") or {}
+    robot = load_robot(
+        name,
+        tip=tip if isinstance(tip, str) else None,
+        locked_joints=dict(locked) if isinstance(locked, dict) else {},
+    )
     feature = "to_html" if args.html else "play"
     func = _viz_function(feature)
     if func is None:
@@ -299,6 +319,12 @@ def _parser() -> argparse.ArgumentParser:
         "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
     )
     sim.add_argument("--tip", metavar="FRAME", help="end-effector frame")
+    sim.add_argument(
+        "--lock",
+        action="append",
+        metavar="JOINT[=VALUE]",
+        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
+    )
     sim.add_argument(
         "--compensation",
         required=True,

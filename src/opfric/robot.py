@@ -313,10 +313,14 @@ class Robot:
         for i in range(1, self.model.njoints):
             joint = self.model.joints[i]
             lo, hi = -np.pi, np.pi
-            if joint.nq == 1:
+            if joint.nq == 1 and lower[joint.idx_q] < upper[joint.idx_q]:
                 lo = max(lo, float(lower[joint.idx_q]))
                 hi = min(hi, float(upper[joint.idx_q]))
-            angles[joint.idx_v] = rng.uniform(lo + margin, hi - margin)
+            # equal limits (a URDF's way of giving none) count as unbounded
+            if hi - lo <= 2 * margin:
+                angles[joint.idx_v] = 0.5 * (lo + hi)
+            else:
+                angles[joint.idx_v] = rng.uniform(lo + margin, hi - margin)
         return self.q_from_angles(angles)
 
     def q_from_angles(self, angles: ArrayLike) -> FloatArray:

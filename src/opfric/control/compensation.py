@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._overrides import overrides
 from .._validation import FloatArray, as_vector
 from ..friction.base import EMPTY_STATE, joint_parameters
 
@@ -134,7 +135,9 @@ class NoCompensation(Compensation):
         """Zeros of the shape of ``v`` [N m]."""
         return np.zeros(np.shape(v))
 
-    def kernel_spec(self) -> KernelSpec:
+    def kernel_spec(self) -> KernelSpec | None:
+        if overrides(self, NoCompensation, "torque", "advance"):
+            return None  # a subclass with its own maths runs the NumPy path
         return KernelSpec(kind=COMP_NONE)
 
 
@@ -171,7 +174,9 @@ class ViscousCompensation(Compensation):
         result: FloatArray = self._fv * v
         return result
 
-    def kernel_spec(self) -> KernelSpec:
+    def kernel_spec(self) -> KernelSpec | None:
+        if overrides(self, ViscousCompensation, "torque", "advance"):
+            return None
         return KernelSpec(kind=COMP_VISCOUS, fv=self._fv)
 
     def __repr__(self) -> str:
@@ -221,7 +226,9 @@ class ViscousCoulombCompensation(Compensation):
         result: FloatArray = self._fv * v + self._fc * np.sign(v)
         return result
 
-    def kernel_spec(self) -> KernelSpec:
+    def kernel_spec(self) -> KernelSpec | None:
+        if overrides(self, ViscousCoulombCompensation, "torque", "advance"):
+            return None
         return KernelSpec(kind=COMP_COULOMB, fv=self._fv, fc=self._fc)
 
     def __repr__(self) -> str:

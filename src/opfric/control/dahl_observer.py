@@ -7,11 +7,17 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._overrides import overrides
 from .._validation import FloatArray, as_vector, positive_per_joint, positive_scalar
 from ..exceptions import ChoiceError
 from ..friction.base import relax
 from ..friction.dahl import DahlFriction
-from .compensation import COMP_DAHL_EULER, COMP_DAHL_EXACT, Compensation, KernelSpec
+from .compensation import (
+    COMP_DAHL_EULER,
+    COMP_DAHL_EXACT,
+    Compensation,
+    KernelSpec,
+)
 
 __all__ = ["OBSERVER_METHODS", "DahlObserver"]
 
@@ -149,8 +155,11 @@ class DahlObserver(Compensation):
         else:
             self._x += dt * (self._k0 * u - psi * (self._x - k0_v) + v)
 
-    def kernel_spec(self) -> KernelSpec:
-        """Parameters and live state arrays for the compiled control step."""
+    def kernel_spec(self) -> KernelSpec | None:
+        """Parameters and live state arrays for the compiled control step (``None`` for a
+        subclass that redefines the observer's maths: it runs the NumPy path)."""
+        if overrides(self, DahlObserver, "torque", "advance", "reset"):
+            return None
         kind = COMP_DAHL_EXACT if self._method == "exact" else COMP_DAHL_EULER
         return KernelSpec(
             kind=kind,

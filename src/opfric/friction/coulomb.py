@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._overrides import overrides
 from .._validation import FloatArray
 from .base import EMPTY_STATE, FrictionModel
 
@@ -63,7 +64,9 @@ class ViscousCoulombFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        if overrides(self, ViscousCoulombFriction, "force", "step"):
+            return None  # a subclass with its own maths runs the NumPy path
         return 1, self.fv, self.fc, EMPTY_STATE, EMPTY_STATE
 
     def steady_state(self, v: FloatArray) -> FloatArray:

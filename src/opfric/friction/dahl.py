@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._overrides import overrides
 from .._validation import FloatArray
 from .base import FrictionModel, relax
 
@@ -102,7 +103,9 @@ class DahlFriction(FrictionModel):
         """
         return relax(z, self._psi_per_speed * np.abs(v), v, h)
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        if overrides(self, DahlFriction, "force", "step"):
+            return None  # a subclass with its own maths runs the NumPy path
         return 2, self.fv, self.fc, self.sigma0, self._psi_per_speed
 
     def steady_state(self, v: FloatArray) -> FloatArray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
+from .._overrides import overrides
 from .._validation import FloatArray
 from .base import EMPTY_STATE, FrictionModel
 
@@ -54,7 +55,9 @@ class ViscousFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        if overrides(self, ViscousFriction, "force", "step"):
+            return None  # a subclass with its own maths runs the NumPy path
         return 0, self.fv, EMPTY_STATE, EMPTY_STATE, EMPTY_STATE
 
     def steady_state(self, v: FloatArray) -> FloatArray:

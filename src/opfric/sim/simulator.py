@@ -283,6 +283,7 @@ def simulate(
     settings = {
         "robot": robot.name,
         "tip": task.frame,
+        "locked_joints": robot.locked_joints,
         "task": repr(task),
         "angular": list(task.angular),
         "friction": repr(friction),

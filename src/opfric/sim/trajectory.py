@@ -150,6 +150,8 @@ class Trajectory:
         p = Path(path)
         if not p.is_file():
             raise TrajectoryFileError(str(p), "no such file")
+        if not zipfile.is_zipfile(p):
+            raise TrajectoryFileError(str(p), "not an .npz file (corrupt, or another format)")
         try:
             with np.load(p, allow_pickle=False) as npz:
                 files = set(npz.files)

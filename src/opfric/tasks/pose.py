@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .._overrides import overrides
 from .._validation import FloatArray
 from ..exceptions import ChoiceError, RepresentationSingularityError
 from ..robot import FrameTerms, Robot
@@ -104,7 +105,9 @@ class PoseTask(Task):
         y = np.concatenate((terms.position, rpy))
         return TaskState(y=y, jacobian=J, jacobian_dot=jdot, geometric=Jg)
 
-    def kernel_spec(self) -> tuple[int, np.ndarray]:
+    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
+        if overrides(self, PoseTask, "evaluate", "error"):
+            return None  # a subclass with its own maths runs the NumPy path
         return 1, np.zeros(0, dtype=np.int64)
 
     def __repr__(self) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._overrides import overrides
 from ..exceptions import ChoiceError
 from ..robot import FrameTerms, Robot
 from .base import Task, TaskState
@@ -53,7 +54,9 @@ class PositionTask(Task):
         jdot = None if terms.jacobian_dot is None else terms.jacobian_dot[rows]
         return TaskState(y=terms.position[rows], jacobian=J, jacobian_dot=jdot, geometric=J)
 
-    def kernel_spec(self) -> tuple[int, np.ndarray]:
+    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
+        if overrides(self, PositionTask, "evaluate", "error"):
+            return None  # a subclass with its own maths runs the NumPy path
         return 0, self._rows.astype(np.int64)
 
     def __repr__(self) -> str:
