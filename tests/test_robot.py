@@ -158,3 +158,29 @@ def test_random_configuration_with_equal_limits(rng):
     assert np.all(lower == upper)
     qs = np.array([robot.random_configuration(rng, margin=0.1) for _ in range(50)])
     assert qs.std(axis=0).min() > 0.5  # drawn over the circle, not stuck at 0
+
+
+def test_urdf_path_resolves_package_meshes():
+    from opfric.robot import _example_robot_data_urdf
+
+    path, _ = _example_robot_data_urdf("ur5")
+    robot = opfric.load_robot(str(path))  # by path: package:// found above the file
+    meshes = [g.meshPath for g in robot.visual_model.geometryObjects]
+    assert meshes
+    assert all(Path(m).is_file() for m in meshes)
+
+
+def test_missing_mesh_is_a_urdf_error(tmp_path):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(
+        "<robot name='arm'><link name='base'/>"
+        "<link name='l1'><visual><geometry><mesh filename='package://nopkg/l1.stl'/>"
+        "</geometry></visual></link>"
+        "<joint name='j1' type='revolute'><parent link='base'/><child link='l1'/>"
+        "<axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/></joint>"
+        "</robot>"
+    )
+    robot = opfric.load_robot(urdf)
+    assert robot.nv == 1  # the kinematics load without the meshes
+    with pytest.raises(URDFError, match=r"l1\.stl.*package_dirs"):
+        _ = robot.visual_model

@@ -122,8 +122,8 @@ def _example_robot_data_urdf(name: str) -> tuple[Path, list[str]]:
 
 
 def _default_package_dirs(urdf: Path) -> list[str]:
-    # `package://pkg/...` is resolved against every folder above the URDF.
-    return [str(p) for p in list(urdf.resolve().parents)[:4]]
+    # `package://pkg/...` is resolved against the folders above the URDF (pkg is one of them)
+    return [str(p) for p in list(urdf.resolve().parents)[:6]]
 
 
 def load_robot(
@@ -460,9 +460,16 @@ class Robot:
         if self.urdf_path is None:
             raise URDFError(self.name, "robot built without a URDF file has no visual model")
         full = pin.buildModelFromUrdf(str(self.urdf_path))
-        geom = pin.buildGeomFromUrdf(
-            full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=self.package_dirs
-        )
+        try:
+            geom = pin.buildGeomFromUrdf(
+                full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=self.package_dirs
+            )
+        except ValueError as exc:  # a mesh not found through package_dirs
+            raise URDFError(
+                str(self.urdf_path),
+                f"{exc} (searched package_dirs {self.package_dirs}; pass package_dirs= to "
+                "load_robot)",
+            ) from None
         if full.nq != self.model.nq or full.njoints != self.model.njoints:
             locked = [
                 full.getJointId(n) for n in full.names[1:] if not self.model.existJointName(n)
