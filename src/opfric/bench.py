@@ -17,7 +17,6 @@ import json
 import platform
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -25,20 +24,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .control import (
-    Compensation,
-    DahlObserver,
-    NoCompensation,
-    ResolvedAccelerationController,
-    ViscousCompensation,
-    ViscousCoulombCompensation,
-    observer_gains_for_rate,
-)
+from .control import ResolvedAccelerationController
+from .experiments import Scenario, build_scenario, paper_scenario
 from .friction import DahlFriction
 from .robot import Robot, load_robot
 from .sim import simulate
 from .sim.simulator import Plant
-from .tasks import PoseTask, PositionTask, Task
 
 COMPENSATIONS = ("none", "viscous", "coulomb", "dahl")
 TARGET_STEP_OVER_FLOOR = 3.0
@@ -67,70 +58,35 @@ def time_interleaved(
     return {name: float(np.median(s)) for name, s in samples.items()}
 
 
-@dataclass(frozen=True)
-class Arm:
-    """A benchmark arm: robot, task, plant friction, start, goal, gains."""
-
-    name: str
-    robot: Robot
-    task: Task
-    friction: DahlFriction
-    q0: np.ndarray
-    q_goal: np.ndarray
-    kp: Any
-    kv: Any
-    k0: np.ndarray
-
-
-def pelican_arm() -> Arm:
+def pelican_arm() -> Scenario:
     """The paper's experiment on the bundled Pelican (PELICAN.md)."""
-    robot = load_robot("pelican")
-    data = robot.info
-    exp, fr = data["experiment"], data["friction"]
-    task = PositionTask(robot, axes="xz")
-    q0 = task.inverse_kinematics(exp["start"], [0.5, 1.5])
-    q_goal = task.inverse_kinematics(exp["target"], q0)
-    friction = DahlFriction(sigma0=fr["sigma0"], fc=fr["fc"], fv=fr["fv"])
-    return Arm(
-        "pelican", robot, task, friction, q0, q_goal, exp["kp"], exp["kv"], np.array(exp["k0"])
-    )
+    return paper_scenario()
 
 
-def ur5_arm() -> Arm:
-    """ur5 with a position + roll-pitch-yaw task and assumed Dahl friction."""
-    robot = load_robot("ur5")
-    task = PoseTask(robot, orientation="rpy")
-    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])  # [N m], assumed
-    friction = DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
-    q0 = robot.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
-    q_goal = robot.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
-    k0 = observer_gains_for_rate(robot, q0, friction.sigma0, rate=60.0)
-    return Arm("ur5", robot, task, friction, q0, q_goal, 60.0, 25.0, k0)
+def ur5_arm() -> Scenario:
+    """ur5 with a position + roll-pitch-yaw task and the documented default friction and
+    gains of :mod:`opfric.experiments.defaults` (it has no data file)."""
+    return build_scenario(load_robot("ur5"))
 
 
-def _compensation(name: str, arm: Arm) -> Compensation:
-    f = arm.friction
-    if name == "none":
-        return NoCompensation()
-    if name == "viscous":
-        return ViscousCompensation(f.fv)
-    if name == "coulomb":
-        return ViscousCoulombCompensation(f.fv, f.fc)
-    return DahlObserver(f, k0=arm.k0)
-
-
-def _controller(arm: Arm, comp: str, backend: str) -> ResolvedAccelerationController:
+def _controller(arm: Scenario, comp: str, backend: str) -> ResolvedAccelerationController:
     ctrl = ResolvedAccelerationController(
         arm.task,
         kp=arm.kp,
         kv=arm.kv,
-        compensation=_compensation(comp, arm),
+        compensation=arm.compensation(comp),
+        dt=arm.dt,
         backend=backend,
         check_margins=False,
     )
-    ctrl.set_target(arm.task.output(arm.q_goal), q_guess=arm.q_goal)
+    ctrl.set_target(arm.target, q_guess=arm.q0)
     ctrl.reset(arm.q0)
     return ctrl
+
+
+def _label(arm: Scenario) -> str:
+    locked = f", {len(arm.robot.locked_joints)} joints locked" if arm.robot.locked_joints else ""
+    return f"{arm.robot.name}{locked}"
 
 
 def floor_function(robot: Robot, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
@@ -156,7 +112,7 @@ def floor_function(robot: Robot, q: np.ndarray, v: np.ndarray) -> Callable[[], o
     return floor
 
 
-def bench_control_step(arm: Arm, *, repeats: int, number: int) -> list[dict[str, Any]]:
+def bench_control_step(arm: Scenario, *, repeats: int, number: int) -> list[dict[str, Any]]:
     """Step, floor and reference times [us] for each compensation on ``arm``."""
     rng = np.random.default_rng(0)
     q = arm.robot.integrate(arm.q0, 0.05 * rng.standard_normal(arm.robot.nv))
@@ -175,7 +131,7 @@ def bench_control_step(arm: Arm, *, repeats: int, number: int) -> list[dict[str,
         )
         rows.append(
             {
-                "arm": arm.name,
+                "arm": arm.robot.name,
                 "task": repr(arm.task),
                 "compensation": comp,
                 "step_us": t["step"],
@@ -188,10 +144,12 @@ def bench_control_step(arm: Arm, *, repeats: int, number: int) -> list[dict[str,
     return rows
 
 
-def bench_simulation(arm: Arm, *, duration: float, reference_duration: float) -> dict[str, Any]:
+def bench_simulation(
+    arm: Scenario, *, duration: float, reference_duration: float
+) -> dict[str, Any]:
     """Real-time factor of a closed-loop run, and its deviation from the Radau reference."""
     ctrl = _controller(arm, "dahl", "auto")
-    run = partial(simulate, arm.robot, ctrl, friction=arm.friction, q0=arm.q0)
+    run = partial(simulate, arm.robot, ctrl, friction=arm.plant, q0=arm.q0)
     run(duration=0.05)  # warm-up, compilation
     t0 = time.perf_counter()
     fast = run(duration=duration)
@@ -202,7 +160,7 @@ def bench_simulation(arm: Arm, *, duration: float, reference_duration: float) ->
     n = len(ref)
     deviation = float(np.linalg.norm(fast.y[:n, :3] - ref.y[:, :3], axis=1).max())
     return {
-        "arm": arm.name,
+        "arm": arm.robot.name,
         "duration_s": duration,
         "wall_s": wall,
         "real_time_factor": duration / wall,
@@ -239,19 +197,10 @@ def bench_scaling(
         tip="link06",
         locked_joints={"joint4": 0.3, "joint5": -0.2, "joint6": 0.1, "jointGripper": 0.0},
     )
-    arms = [pelican_arm()]
-    task = PositionTask(z1, axes="xyz")
-    fc = np.full(3, 1.0)
-    fz = DahlFriction(sigma0=fc / 1e-3, fc=fc, fv=0.2)
-    q0 = z1.q_from_angles([0.1, 0.8, -0.9])
-    arms.append(
-        Arm("z1 (3 joints)", z1, task, fz, q0, z1.q_from_angles([0.3, 0.9, -1.0]), 50.0, 20.0,
-            observer_gains_for_rate(z1, q0, fz.sigma0, rate=60.0))
-    )  # fmt: skip
-    arms.append(ur5_arm())
+    arms = [pelican_arm(), build_scenario(z1), ur5_arm()]
     for arm in arms:
         step = _controller(arm, "dahl", "numba")
-        plant = Plant(arm.robot, arm.friction)
+        plant = Plant(arm.robot, arm.plant)
         q, v = arm.q0, np.full(arm.robot.nv, 0.2)
         z, tau = np.zeros(arm.robot.nv), np.zeros(arm.robot.nv)
         t = time_interleaved(
@@ -263,7 +212,7 @@ def bench_scaling(
             number=number,
         )
         rows.append(
-            {"robot": arm.name, "nv": arm.robot.nv, "step_us": t["step"], "plant_us": t["plant"]}
+            {"robot": _label(arm), "nv": arm.robot.nv, "step_us": t["step"], "plant_us": t["plant"]}
         )
     for n in chain_lengths:
         robot = planar_chain(n)

@@ -195,7 +195,7 @@ def study_figure(runs: Sequence[StudyRun], *, title: str) -> Any:
 
     comps = list(dict.fromkeys(r.compensation for r in runs))
     data = [
-        [max(r.error, 1e-9) for r in runs if r.compensation == c and np.isfinite(r.error)]
+        [max(r.error, 1e-15) for r in runs if r.compensation == c and np.isfinite(r.error)]
         for c in comps
     ]
     fig, ax = plt.subplots(figsize=(7.0, 3.8))
