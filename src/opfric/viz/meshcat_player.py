@@ -203,8 +203,9 @@ def play(
         fps: display updates per second of wall time.
         hold: wall time [s] the final pose is held before the replay starts again.
         zmq_url: the ZeroMQ address of a meshcat server already running (for instance
-            ``meshcat-server``, which outlives this call); by default a server is started
-            for this call and stopped after it.
+            ``meshcat-server``, which outlives this call; its page is meshcat's own, without
+            the mesh-material fix of opfric's); by default a server is started on
+            127.0.0.1 for this call and stopped after it.
         camera_position: camera position in the world frame [m]; by default framed from
             the motion (for a planar arm, facing its plane of motion).
         camera_target: the world point [m] the camera looks at; by default the centre of
@@ -220,8 +221,7 @@ def play(
     """
     _positive("speed", speed)
     _positive("fps", fps)
-    if not (math.isfinite(hold) and hold >= 0):
-        raise GainError("hold", hold, "non-negative and finite [s]")
+    _positive("hold", hold, zero=True)
     meshcat, visualizer_class = _import_meshcat("opfric.viz.play")
     traj = traj if isinstance(traj, Trajectory) else Trajectory.load(traj)
     t, q = _checked_samples(robot, traj)
@@ -341,6 +341,7 @@ class _Scene:
         """Load the robot into ``vis``, draw target and path, place the camera."""
         import meshcat.geometry as mg
 
+        vis.delete()  # a server of one's own may hold an earlier scene
         viz = visualizer_class(robot.model, None, robot.visual_model)
         viz.initViewer(viewer=vis)
         viz.loadViewerModel(rootNodeName=_ROBOT_NODE)
@@ -359,8 +360,9 @@ class _Scene:
         scene = cls(
             vis, model, data, viz.visual_model, viz.visual_data, nodes, _targets(traj, tip[-1])
         )
-        joints = [_joint_positions(model, data, q[k]) for k in rows[:: max(1, len(rows) // 200)]]
-        extent = np.vstack([tip, *joints])
+        some = rows[:: max(1, len(rows) // 200)]
+        joints = [_joint_positions(model, data, q[k]) for k in some]
+        extent = np.vstack([tip, scene.target.position[some], *joints])  # all kept in view
         marker = max(0.01, 0.025 * max(float(np.ptp(extent, axis=0).max()), 0.4))  # [m]
 
         vis[_PATH_NODE].set_object(
@@ -706,13 +708,15 @@ def _checked_samples(robot: Robot, traj: Trajectory) -> tuple[FloatArray, FloatA
     return t[:n] - t[0], q[:n]
 
 
-def _positive(name: str, value: float) -> None:
+def _positive(name: str, value: float, *, zero: bool = False) -> None:
+    """Raise :class:`GainError` unless ``value`` is a finite number > 0 (>= 0 if ``zero``)."""
     try:
-        ok = math.isfinite(float(value)) and float(value) > 0
+        x = float(value)
+        ok = math.isfinite(x) and (x >= 0 if zero else x > 0)
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise GainError(name, value, "positive and finite")
+        raise GainError(name, value, f"{'non-negative' if zero else 'positive'} and finite")
 
 
 def _vector3(name: str, value: ArrayLike) -> FloatArray:
