@@ -70,16 +70,7 @@ def ur5_arm() -> Scenario:
 
 
 def _controller(arm: Scenario, comp: str, backend: str) -> ResolvedAccelerationController:
-    ctrl = ResolvedAccelerationController(
-        arm.task,
-        kp=arm.kp,
-        kv=arm.kv,
-        compensation=arm.compensation(comp),
-        dt=arm.dt,
-        backend=backend,
-        check_margins=False,
-    )
-    ctrl.set_target(arm.target, q_guess=arm.q0)
+    ctrl = arm.controller(comp, backend=backend, check_margins=False)
     ctrl.reset(arm.q0)
     return ctrl
 

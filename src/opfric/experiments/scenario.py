@@ -109,14 +109,19 @@ class Scenario:
             return DahlObserver(f, k0=self.k0)
         raise ChoiceError("compensation", name, COMPENSATIONS)
 
-    def controller(self, compensation: str) -> ResolvedAccelerationController:
-        """The resolved-acceleration controller (7) with that compensation, target set."""
+    def controller(
+        self, compensation: str, *, backend: str = "auto", check_margins: bool = True
+    ) -> ResolvedAccelerationController:
+        """The resolved-acceleration controller (7) with that compensation, target set
+        (``backend`` and ``check_margins``: see the controller)."""
         ctrl = ResolvedAccelerationController(
             self.task,
             kp=self.kp,
             kv=self.kv,
             compensation=self.compensation(compensation),
             dt=self.dt,
+            backend=backend,
+            check_margins=check_margins,
         )
         ctrl.set_target(self.target, q_guess=self.q0)
         return ctrl
