@@ -225,3 +225,14 @@ def test_locked_joints_are_saved_with_the_run(tmp_path, z1_3dof):
         back.settings["robot"], tip=back.settings["tip"], locked_joints=locked
     )
     assert again.nv == 3
+
+
+def test_encoder_velocity_across_the_wrap_of_a_continuous_joint(kinova):
+    sensor = opfric.EncoderSensor(1e7, velocity="backward")
+    angles = np.zeros(6)
+    angles[0] = np.pi - 1e-3  # joint 1 is continuous: its angle wraps at +-pi
+    sensor.reset(kinova, kinova.q_from_angles(angles), np.zeros(6), 1e-3)
+    angles[0] += 2e-3  # crosses +pi, reads as -pi + 1e-3
+    q_meas, v_meas = sensor.measure(kinova.q_from_angles(angles), np.zeros(6))
+    assert v_meas[0] == pytest.approx(2.0, rel=1e-3)  # not -(2 pi - 2e-3) / 1e-3
+    np.testing.assert_allclose(kinova.angles_from_q(q_meas)[0], -np.pi + 1e-3, atol=1e-6)

@@ -93,6 +93,12 @@ class EncoderSensor(Sensor):
         self._robot = robot
         self._dt = dt
         self._angles_direct = robot.nq == robot.nv
+        # continuous joints: their angle wraps at +-pi, so their differences are wrapped too
+        self._wrapped = np.array(
+            [robot.model.joints[i].idx_v for i in range(1, robot.model.njoints)
+             if robot.model.joints[i].nq == 2],
+            dtype=int,
+        )  # fmt: skip
         self._rng = np.random.default_rng(self.seed)
         self._beta = 1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * dt)
         self._theta_prev = self._quantise(self._angles(q))
@@ -109,7 +115,11 @@ class EncoderSensor(Sensor):
 
     def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         theta = self._quantise(self._angles(q))
-        diff = (theta - self._theta_prev) / self._dt
+        step = theta - self._theta_prev
+        if self._wrapped.size:
+            w = step[self._wrapped]
+            step[self._wrapped] = w - 2.0 * np.pi * np.round(w / (2.0 * np.pi))
+        diff = step / self._dt
         self._theta_prev = theta
         if self.velocity == "backward":
             self._v_est = diff
