@@ -74,7 +74,9 @@ def test_lyapunov_derivative_bound_holds_on_random_states(pelican, rng):
 
 def test_certificate_needs_sigma0_and_k0(pelican):
     ctrl, q0 = controller(pelican, opfric.ViscousCompensation(FRICTION["fv"]))
-    with pytest.raises(InvalidInputError, match=r"needs a DahlObserver.*ViscousCompensation"):
+    with pytest.raises(
+        InvalidInputError, match=r"needs a DahlObserver or LuGreObserver.*ViscousCompensation"
+    ):
         opfric.certificate(ctrl, q0)
     cert = opfric.certificate(ctrl, q0, friction=plant(), k0=[0.0075, 0.0025])
     assert cert.c2 > 0

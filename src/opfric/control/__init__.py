@@ -20,11 +20,13 @@ from .compensation import (
 # the controller and its certificate use the compensations above: import them last
 from .controller import MarginWarning, ResolvedAccelerationController
 from .dahl_observer import DahlObserver
+from .lugre_observer import LuGreObserver
 
 __all__ = [
     "Certificate",
     "Compensation",
     "DahlObserver",
+    "LuGreObserver",
     "MarginWarning",
     "NoCompensation",
     "ResolvedAccelerationController",

@@ -44,8 +44,10 @@ from .._validation import FloatArray, positive_per_joint, positive_scalar
 from ..exceptions import InvalidInputError
 from ..friction.dahl import DahlFriction
 from ..robot import Robot
+from .compensation import Compensation
 from .controller import ResolvedAccelerationController
 from .dahl_observer import DahlObserver
+from .lugre_observer import LuGreObserver
 
 #: limit of K0_i (M^-1)_ii sigma0_i dt
 OBSERVER_GAIN_LIMIT = 1.0
@@ -89,6 +91,15 @@ def observer_rate(mass_matrix: FloatArray, sigma0: FloatArray, k0: FloatArray) -
     return lam_min / float(np.max(sigma0 / k0))
 
 
+def observer_parameters(comp: Compensation) -> tuple[FloatArray, FloatArray] | None:
+    """``(sigma0, k0)`` of an observer compensation, or ``None`` for another one."""
+    if isinstance(comp, DahlObserver):
+        return comp.dahl.sigma0, comp.k0
+    if isinstance(comp, LuGreObserver):
+        return comp.lugre.sigma0, comp.k0
+    return None
+
+
 def observer_gains_for_rate(
     robot: Robot, q: ArrayLike, sigma0: ArrayLike, *, rate: float
 ) -> FloatArray:
@@ -122,13 +133,15 @@ def certificate(
         InvalidInputError: no Sigma0/K0 to certify with.
     """
     comp = controller.compensation
-    if isinstance(comp, DahlObserver):
-        sigma0, gains = comp.dahl.sigma0, comp.k0
+    known = observer_parameters(comp)
+    if known is not None:
+        sigma0, gains = known
     elif friction is not None and k0 is not None:
         sigma0, gains = friction.sigma0, np.asarray(k0, dtype=float)
     else:
         raise InvalidInputError(
-            f"certificate() needs a DahlObserver compensation, or friction= and k0=; "
+            f"certificate() needs a DahlObserver or LuGreObserver compensation, or friction= "
+            f"and k0=; "
             f"got compensation {comp!r}"
         )
     robot, task = controller.robot, controller.task

@@ -212,7 +212,10 @@ class ResolvedAccelerationController:
         self._out[4, : self.compensation.state_dim] = self.compensation.z_hat
         self._pack()
         if self.check_margins and self.compensation.state_dim:
-            from .certificate import certificate
+            from .certificate import certificate, observer_parameters
+
+            if observer_parameters(self.compensation) is None:
+                return
 
             for message in certificate(self, qq).warnings:
                 warnings.warn(message, MarginWarning, stacklevel=2)

@@ -114,20 +114,20 @@ class LuGreFriction(FrictionModel):
         result: FloatArray = self._fc + self._stribeck_drop * np.exp(-(v * v) * self._inv_vs2)
         return result
 
-    def _decay_rate(self, v: FloatArray) -> FloatArray:
+    def decay_rate(self, v: FloatArray) -> FloatArray:
         """``a(v) = sigma0 |v| / g(v)`` [1/s], shape (n,)."""
         result: FloatArray = self._sigma0 * np.abs(v) / self.stribeck(v)
         return result
 
     def force(self, z: FloatArray, v: FloatArray) -> FloatArray:
         """Friction torque ``sigma0 z + sigma1 dz/dt + sigma2 v`` [N m], shape (n,)."""
-        z_rate = v - self._decay_rate(v) * z  # (n,) [rad/s]
+        z_rate = v - self.decay_rate(v) * z  # (n,) [rad/s]
         result: FloatArray = self._sigma0 * z + self._sigma1 * z_rate + self._sigma2 * v
         return result
 
     def state_rate(self, z: FloatArray, v: FloatArray) -> FloatArray:
         """``dz/dt = v - sigma0 |v| / g(v) z`` [rad/s], shape (n,)."""
-        result: FloatArray = v - self._decay_rate(v) * z
+        result: FloatArray = v - self.decay_rate(v) * z
         return result
 
     def step(self, z: FloatArray, v: FloatArray, h: float) -> FloatArray:
@@ -137,7 +137,7 @@ class LuGreFriction(FrictionModel):
 
         ``z+`` lies between ``z`` and ``sign(v) g(v) / sigma0``: unconditionally stable.
         """
-        return relax(z, self._decay_rate(v), v, h)
+        return relax(z, self.decay_rate(v), v, h)
 
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``g(v) sign(v) + sigma2 v`` [N m], shape (n,)."""
