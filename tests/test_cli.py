@@ -153,6 +153,21 @@ def test_simulate_pelican_writes_a_loadable_trajectory(tmp_path):
     assert plot.read_bytes().startswith(b"\x89PNG")
 
 
+def test_simulate_lugre_observer_on_a_lugre_plant(tmp_path):
+    runs = {}
+    for law in ("lugre", "dahl"):
+        out = tmp_path / f"{law}.npz"
+        code, _, stderr = _run(
+            [
+                "simulate", "--robot", "pelican", "--friction", "lugre", "--compensation", law,
+                "--duration", "6", "--out", str(out),
+            ]
+        )  # fmt: skip
+        assert code == 0, stderr
+        runs[law] = opfric.Trajectory.load(out).metrics().final_error
+    assert runs["lugre"] < 1e-4 < runs["dahl"]
+
+
 def test_simulate_flags_override_the_data_file(tmp_path):
     run = tmp_path / "run.npz"
     code, _, stderr = _run(

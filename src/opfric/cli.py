@@ -304,7 +304,7 @@ def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .experiments.scenario import COMPENSATIONS, PLANT_FRICTIONS, SENSORS
+    from .experiments.scenario import ALL_COMPENSATIONS, PLANT_FRICTIONS, SENSORS
 
     parser = argparse.ArgumentParser(
         prog="opfric",
@@ -359,8 +359,9 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--compensation",
         required=True,
-        choices=COMPENSATIONS,
-        help="the controller's friction term",
+        choices=ALL_COMPENSATIONS,
+        help="the controller's friction term (lugre: the observer carried over to LuGre "
+        "friction, beyond the paper)",
     )
     sim.add_argument("--target", nargs="+", type=float, metavar="Y", help="target output y_d")
     start = sim.add_mutually_exclusive_group()

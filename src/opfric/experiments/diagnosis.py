@@ -26,7 +26,7 @@ from .._validation import FloatArray
 from ..robot import Robot
 from ..sim import Sensor, Trajectory
 from ..tasks import PositionTask
-from .scenario import Scenario
+from .scenario import OBSERVERS, Scenario
 
 VERDICTS = ("converged", "chattering", "held", "moving")
 
@@ -208,6 +208,7 @@ def diagnose(
                 "viscous": "the law's only friction term, Fv qd, vanishes at rest",
                 "coulomb": "Fc sign(qd) is 0 at rest, sign(0) = 0",
                 "dahl": f"the observer estimate is off by |zhat - z| = {observer or 0:.1e} rad",
+                "lugre": f"the observer estimate is off by |zhat - z| = {observer or 0:.1e} rad",
             }[compensation]
         )
     elif verdict == "chattering":
@@ -227,11 +228,11 @@ def diagnose(
                 f"Fc sign(qd) switches with {how}: torque {_vec(torque_ripple, '.2f')} N m "
                 f"peak-to-peak = {_vec(ratio, '.2f')} x 2 fc"
             )
-        elif compensation == "dahl":
+        elif compensation in OBSERVERS:
             parts.append("the observer's Psi(qd) and K0 qd act on the measured velocity")
     elif verdict == "converged":
         parts.append(f"reaches the target: {size(error)} off on average over the last {w}")
-        if compensation == "dahl" and observer is not None:
+        if compensation in OBSERVERS and observer is not None:
             parts.append(
                 f"the observer removes the hold: Sigma0 zhat cancels the bristle torque, "
                 f"|zhat - z| = {observer:.1e} rad at the end against fc/sigma0 = "

@@ -21,6 +21,7 @@ from .._validation import FloatArray, as_vector, gain_matrix, positive_per_joint
 from ..control import (
     Compensation,
     DahlObserver,
+    LuGreObserver,
     NoCompensation,
     ResolvedAccelerationController,
     ViscousCompensation,
@@ -35,12 +36,17 @@ from . import defaults
 
 #: controller names: the plain law, (18), (17), and (7)-(9)
 COMPENSATIONS = ("none", "viscous", "coulomb", "dahl")
+#: observer-based laws: the paper's, and its LuGre counterpart (beyond the paper)
+OBSERVERS = ("dahl", "lugre")
+#: every law ``opfric simulate`` knows
+ALL_COMPENSATIONS = (*COMPENSATIONS, "lugre")
 #: what each name stands for, with the paper's equation numbers
 COMPENSATION_LABELS = {
     "none": "plain law, no friction terms",
     "viscous": "(18) viscous only",
     "coulomb": "(17) viscous + Coulomb",
     "dahl": "(7)-(9) Dahl observer",
+    "lugre": "LuGre observer (beyond the paper)",
 }
 #: the plant's friction (the truth)
 PLANT_FRICTIONS = ("dahl", "lugre", "viscous-coulomb")
@@ -92,11 +98,13 @@ class Scenario:
     defaulted: tuple[str, ...] = ()
 
     def compensation(self, name: str) -> Compensation:
-        """A fresh compensation: ``"none"``, ``"viscous"`` (18), ``"coulomb"`` (17) or
-        ``"dahl"`` (7)-(9), with this scenario's friction data and K0.
+        """A fresh compensation: ``"none"``, ``"viscous"`` (18), ``"coulomb"`` (17),
+        ``"dahl"`` (7)-(9), or ``"lugre"`` (:class:`~opfric.control.LuGreObserver` with
+        the LuGre model of :func:`~opfric.experiments.defaults.lugre_from_dahl`), with
+        this scenario's friction data and K0.
 
         Raises:
-            ChoiceError: ``name`` is not one of :data:`COMPENSATIONS`.
+            ChoiceError: ``name`` is not one of :data:`ALL_COMPENSATIONS`.
         """
         f = self.friction
         if name == "none":
@@ -107,7 +115,9 @@ class Scenario:
             return ViscousCoulombCompensation(f.fv, f.fc)
         if name == "dahl":
             return DahlObserver(f, k0=self.k0)
-        raise ChoiceError("compensation", name, COMPENSATIONS)
+        if name == "lugre":  # knows the Stribeck bump of the "lugre" plant
+            return LuGreObserver(defaults.lugre_from_dahl(f), k0=self.k0)
+        raise ChoiceError("compensation", name, ALL_COMPENSATIONS)
 
     def controller(
         self, compensation: str, *, backend: str = "auto", check_margins: bool = True
