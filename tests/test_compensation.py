@@ -19,7 +19,14 @@ from opfric.control import (
     ViscousCompensation,
     ViscousCoulombCompensation,
 )
-from opfric.exceptions import ChoiceError, GainError, NonFiniteError, OpfricError, ShapeError
+from opfric.exceptions import (
+    ChoiceError,
+    GainError,
+    NonFiniteError,
+    OpfricError,
+    ShapeError,
+    WrongTypeError,
+)
 from opfric.friction import DahlFriction
 
 # Pelican defaults (PELICAN.md).
@@ -365,7 +372,7 @@ def test_bad_input_raises_named_errors(
 
 
 def test_observer_needs_a_dahl_model() -> None:
-    with pytest.raises(TypeError, match="dahl must be a DahlFriction; got ViscousCompensation"):
+    with pytest.raises(WrongTypeError, match="dahl must be a DahlFriction; got Viscous"):
         DahlObserver(ViscousCompensation(FV), K0)  # type: ignore[arg-type]
 
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import opfric
-from opfric.exceptions import ShapeError
+from opfric.exceptions import ShapeError, WrongTypeError
 
 from .pelican_setup import START, controller, observer, plant
 
@@ -83,7 +83,7 @@ def test_with_bristle_damping_it_converges_at_low_speed(pelican):
 
 
 def test_bad_input():
-    with pytest.raises(TypeError, match="lugre must be a LuGreFriction; got DahlFriction"):
+    with pytest.raises(WrongTypeError, match="lugre must be a LuGreFriction; got DahlFriction"):
         opfric.LuGreObserver(plant(), k0=[1.0, 1.0])
     with pytest.raises(ShapeError, match="k0"):
         opfric.LuGreObserver(_lugre(), k0=[1.0, 1.0, 1.0])

@@ -59,6 +59,16 @@ class GainError(InvalidInputError):
         super().__init__(f"{name} must be {requirement}; got {value!r}")
 
 
+class WrongTypeError(InvalidInputError, TypeError):
+    """An argument is not of the type (a class of opfric) the call needs."""
+
+    def __init__(self, name: str, value: Any, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{name} must be a {expected}; got {type(value).__name__} {value!r}")
+
+
 class ChoiceError(InvalidInputError):
     """A string option is not one of the valid choices."""
 

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from .._overrides import overrides
 from .._validation import FloatArray, as_vector, positive_per_joint, positive_scalar
-from ..exceptions import ChoiceError
+from ..exceptions import ChoiceError, WrongTypeError
 from ..friction.base import relax
 from ..friction.dahl import DahlFriction
 from .compensation import (
@@ -53,7 +53,7 @@ class DahlObserver(Compensation):
         method: ``"exact"`` (default) or ``"euler"``.
 
     Raises:
-        TypeError: ``dahl`` is not a :class:`~opfric.friction.DahlFriction`.
+        WrongTypeError: ``dahl`` is not a :class:`~opfric.friction.DahlFriction`.
         ShapeError: ``k0`` is not a scalar or a vector of length ``dahl.n_joints``.
         NonFiniteError: ``k0`` holds NaN or infinity.
         GainError: ``k0`` is not positive.
@@ -64,7 +64,7 @@ class DahlObserver(Compensation):
         self, dahl: DahlFriction, k0: ArrayLike, *, method: ObserverMethod = "exact"
     ) -> None:
         if not isinstance(dahl, DahlFriction):
-            raise TypeError(f"dahl must be a DahlFriction; got {type(dahl).__name__}")
+            raise WrongTypeError("dahl", dahl, "DahlFriction")
         if method not in OBSERVER_METHODS:
             raise ChoiceError("method", method, OBSERVER_METHODS)
         n = dahl.n_joints

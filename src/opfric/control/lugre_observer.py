@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, positive_per_joint
+from ..exceptions import WrongTypeError
 from ..friction.base import relax
 from ..friction.lugre import LuGreFriction
 from .compensation import Compensation
@@ -37,13 +38,13 @@ class LuGreObserver(Compensation):
         k0: diagonal of the observer gain K0 [s rad/(kg m^2)], positive, shape (n,).
 
     Raises:
-        TypeError: ``lugre`` is not a :class:`~opfric.friction.LuGreFriction`.
+        WrongTypeError: ``lugre`` is not a :class:`~opfric.friction.LuGreFriction`.
         ShapeError, GainError: ``k0`` has the wrong length or sign.
     """
 
     def __init__(self, lugre: LuGreFriction, k0: ArrayLike) -> None:
         if not isinstance(lugre, LuGreFriction):
-            raise TypeError(f"lugre must be a LuGreFriction; got {type(lugre).__name__}")
+            raise WrongTypeError("lugre", lugre, "LuGreFriction")
         self._lugre = lugre
         n = lugre.n_joints
         self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s rad/(kg m^2)]
