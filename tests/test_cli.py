@@ -368,4 +368,4 @@ def test_bench_is_wired_to_opfric_bench_main(monkeypatch):
 def test_help_exits_0():
     code, stdout, _ = _run(["simulate", "--help"])
     assert code == 0
-    assert "--compensation {none,viscous,coulomb,dahl}" in stdout
+    assert "--compensation {none,viscous,coulomb,dahl,lugre}" in stdout

@@ -69,8 +69,11 @@ def test_compensations_and_sensors_by_name(paper):
     enc = paper.sensor("encoder", velocity="filtered", cutoff_hz=20.0)
     assert isinstance(enc, opfric.EncoderSensor)
     assert (enc.counts_per_rev, enc.velocity, enc.cutoff_hz) == (655360, "filtered", 20.0)
-    with pytest.raises(ChoiceError, match=r"unknown compensation 'lugre'; valid choices: .*'dahl'"):
-        paper.compensation("lugre")
+    lugre = paper.compensation("lugre")
+    assert isinstance(lugre, opfric.LuGreObserver)
+    np.testing.assert_array_equal(lugre.lugre.fs, 1.3 * np.array(f["fc"]))
+    with pytest.raises(ChoiceError, match=r"unknown compensation 'pid'; valid choices: .*'lugre'"):
+        paper.compensation("pid")
     with pytest.raises(ChoiceError, match=r"unknown sensor 'laser'; valid choices: 'encoder'"):
         paper.sensor("laser")
     with pytest.raises(ChoiceError, match="unknown velocity estimate 'kalman'"):

@@ -26,6 +26,13 @@ CASES = {
     "pelican-position-xz": ("pelican", lambda r: opfric.PositionTask(r, axes="xz")),
     "ur5-pose-rpy": ("ur5", lambda r: opfric.PoseTask(r, orientation="rpy")),
     "kinova-pose-rpy": ("kinova", lambda r: opfric.PoseTask(r)),
+    "ur5-pose-rotvec": (
+        "ur5",
+        lambda r: opfric.PoseTask(
+            r, orientation="rotvec", reference=pin.rpy.rpyToMatrix(0.3, -0.2, 1.0)
+        ),
+    ),
+    "kinova-pose-rotvec": ("kinova", lambda r: opfric.PoseTask(r, orientation="rotvec")),
     "z1-position-xyz": ("z1_3dof", lambda r: opfric.PositionTask(r, axes="xyz")),
 }
 
@@ -48,6 +55,8 @@ def _regular_configurations(task, rng, n):
             continue
         if task.condition_number(state) > 200:
             continue
+        if getattr(task, "orientation", None) == "rotvec" and np.linalg.norm(state.y[3:]) > 2.8:
+            continue  # far from the representation singularity at pi
         if len(task.angular) and abs(np.cos(state.y[4])) < 0.2:
             continue
         # stay away from the +-pi wrap of roll and yaw so differences are smooth
@@ -177,3 +186,56 @@ def test_representation_singularity(ur5):
     terms = FrameTerms(np.zeros(3), rotation, np.eye(6), None, None)
     with pytest.raises(RepresentationSingularityError, match=r"representation \(pitch = 1.5708"):
         task.evaluate(terms)
+
+
+@pytest.mark.parametrize("scale", [1e-5, 1e-2, 0.5, 2.0, 3.0])
+def test_log3_jacobian_and_its_derivative(scale, rng):
+    from opfric.tasks.pose import log3_jacobian, log3_jacobian_dot
+
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        theta = scale * axis / np.linalg.norm(axis)
+        np.testing.assert_allclose(log3_jacobian(theta), pin.Jlog3(pin.exp3(theta)), atol=1e-9)
+        theta_dot = rng.normal(size=3)
+        h = 1e-6
+        fd = (log3_jacobian(theta + h * theta_dot) - log3_jacobian(theta - h * theta_dot)) / (2 * h)
+        np.testing.assert_allclose(log3_jacobian_dot(theta, theta_dot), fd, atol=1e-7)
+
+
+def test_rotvec_output_is_relative_to_the_reference(ur5, rng):
+    q = ur5.random_configuration(rng)
+    R = ur5.frame_terms(q).rotation
+    task = opfric.PoseTask(ur5, orientation="rotvec", reference=R)
+    np.testing.assert_allclose(task.output(q)[3:], 0.0, atol=1e-9)  # at its reference
+    assert task.kernel_spec() is None  # the NumPy path
+    with pytest.raises(RepresentationSingularityError, match=r"rotation angle 3\.14"):
+        opfric.PoseTask(
+            ur5, orientation="rotvec", reference=R @ pin.exp3(np.array([np.pi, 0.0, 0.0]))
+        ).output(q)
+
+
+def test_rotvec_options_are_checked(ur5):
+    with pytest.raises(opfric.exceptions.GainError, match="reference must be a 3 x 3 rotation"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference=np.ones((3, 3)))
+    with pytest.raises(opfric.exceptions.InvalidInputError, match="reference= is for"):
+        opfric.PoseTask(ur5, orientation="rpy", reference=np.eye(3))
+
+
+def test_ur5_regulates_with_the_rotation_vector(ur5):
+    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
+    goal = ur5.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
+    task = opfric.PoseTask(
+        ur5, orientation="rotvec", reference=ur5.frame_terms(goal).rotation
+    )  # the target's orientation: y_d = (p_d, 0), far from the singularity at pi
+    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
+    plant = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
+    k0 = opfric.control.observer_gains_for_rate(ur5, q0, plant.sigma0, rate=60.0)
+    ctrl = opfric.ResolvedAccelerationController(
+        task, kp=60, kv=25, compensation=opfric.DahlObserver(plant, k0=k0)
+    )
+    assert ctrl.backend == "numpy"
+    ctrl.set_target(task.output(goal), q_guess=goal)
+    traj = opfric.simulate(ur5, ctrl, friction=plant, q0=q0, duration=4.0)
+    e = traj.error[-1]
+    assert np.abs(e[:3]).max() < 1e-4
+    assert np.abs(e[3:]).max() < 1e-3

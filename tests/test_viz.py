@@ -562,6 +562,24 @@ def test_target_of_a_pose_task(ur5_run):
     np.testing.assert_allclose(target.rotation[-1], pin.rpy.rpyToMatrix(*y_d[3:]))
 
 
+def test_target_of_a_rotation_vector_task(ur5_run):
+    import pinocchio as pin
+
+    reference = pin.rpy.rpyToMatrix(0.3, -0.2, 1.0)
+    theta = np.array([0.1, -0.2, 0.3])
+    run = opfric.Trajectory(
+        **{k: getattr(ur5_run, k) for k in ("t", "q", "v", "tau", "y", "z", "z_hat", "saturated")},
+        y_desired=np.tile(np.concatenate(([0.1, 0.2, 0.3], theta)), (len(ur5_run), 1)),
+        settings={
+            "task": "PoseTask(orientation='rotvec', frame='tool0')",
+            "orientation_reference": reference.tolist(),
+        },
+    )
+    target = meshcat_player._targets(run, np.zeros(3))
+    assert target.rotation is not None
+    np.testing.assert_allclose(target.rotation[-1], reference @ pin.exp3(theta), atol=1e-12)
+
+
 def test_camera_faces_the_plane_of_a_planar_arm():
     rng = np.random.default_rng(3)
     points = np.column_stack([rng.uniform(-0.5, 0.5, 50), np.zeros(50), rng.uniform(-0.5, 0.5, 50)])

@@ -175,13 +175,21 @@ class KinematicSingularityError(SingularityError):
 
 
 class RepresentationSingularityError(SingularityError):
-    """The orientation parameterisation is singular (roll-pitch-yaw at |pitch| = pi/2)."""
+    """The orientation parameterisation is singular: roll-pitch-yaw at |pitch| = pi/2, or a
+    rotation vector at an angle pi from its reference."""
 
-    def __init__(self, q: Any, condition_number: float, threshold: float, pitch: float) -> None:
+    def __init__(
+        self,
+        q: Any,
+        condition_number: float,
+        threshold: float,
+        pitch: float | None = None,
+        *,
+        detail: str | None = None,
+    ) -> None:
         self.pitch = pitch
-        super().__init__(
-            q, condition_number, threshold, f"representation (pitch = {pitch:.4f} rad)"
-        )
+        self.detail = detail if detail is not None else f"pitch = {pitch:.4f} rad"
+        super().__init__(q, condition_number, threshold, f"representation ({self.detail})")
 
 
 class InverseKinematicsError(OpfricError):

@@ -46,6 +46,7 @@ from ..exceptions import (
 )
 from ..friction.base import FrictionModel
 from ..robot import Robot
+from ..tasks.base import Task
 from .sensors import IdealSensor, Sensor
 from .trajectory import Trajectory
 
@@ -186,6 +187,12 @@ def _within_speed(v: FloatArray, max_speed: float) -> bool:
     return bool(np.all(np.abs(v) <= max_speed))
 
 
+def _orientation_reference(task: Task) -> list[list[float]] | None:
+    """The reference rotation of a rotation-vector pose task, as plain data."""
+    reference = getattr(task, "reference", None)
+    return reference.tolist() if isinstance(reference, np.ndarray) else None
+
+
 def _plant_backend(backend: str, known: bool, friction: FrictionModel) -> str:
     if backend not in BACKENDS:
         raise ChoiceError("backend", backend, BACKENDS)
@@ -286,6 +293,7 @@ def simulate(
         "locked_joints": robot.locked_joints,
         "task": repr(task),
         "angular": list(task.angular),
+        "orientation_reference": _orientation_reference(task),
         "friction": repr(friction),
         "friction_parameters": {k: v.tolist() for k, v in friction.parameters.items()},
         "sensor": sensor.settings(),

@@ -86,7 +86,7 @@ class Task(ABC):
             return self.evaluate(self.robot.frame_terms(qq, vv, self.frame_id))
         except RepresentationSingularityError as exc:
             raise RepresentationSingularityError(
-                qq.tolist(), exc.condition_number, exc.threshold, exc.pitch
+                qq.tolist(), exc.condition_number, exc.threshold, exc.pitch, detail=exc.detail
             ) from None
 
     def output(self, q: ArrayLike) -> FloatArray:

@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .._overrides import overrides
 from .._validation import FloatArray
-from ..exceptions import ChoiceError, RepresentationSingularityError
+from ..exceptions import (
+    ChoiceError,
+    GainError,
+    InvalidInputError,
+    RepresentationSingularityError,
+)
 from ..robot import FrameTerms, Robot
 from .base import Task, TaskState
 
-ORIENTATIONS = ("rpy",)
+ORIENTATIONS = ("rpy", "rotvec")
 
 
 def rpy_rate_matrix(rpy: FloatArray) -> FloatArray:
@@ -46,6 +52,42 @@ def rpy_rate_matrix_dot(rpy: FloatArray, rpy_dot: FloatArray) -> FloatArray:
     )
 
 
+def _log3_coefficient(t: float) -> tuple[float, float]:
+    """``a(t) = 1/t^2 - (1 + cos t) / (2 t sin t)`` and ``da/dt``; series below t = 1e-3."""
+    if t < 1e-3:
+        return 1.0 / 12.0 + t * t / 720.0, t / 360.0 + t**3 / 7560.0
+    s, c = np.sin(t), np.cos(t)
+    num, den = 1.0 + c, 2.0 * t * s
+    a = 1.0 / t**2 - num / den
+    da = -2.0 / t**3 - (-s * den - num * (2.0 * s + 2.0 * t * c)) / den**2
+    return float(a), float(da)
+
+
+def _skew(w: FloatArray) -> FloatArray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def log3_jacobian(theta: FloatArray) -> FloatArray:
+    """``Jlog3(theta)``: ``d/dt log3(R) = Jlog3 omega_body`` (Pinocchio's ``pin.Jlog3``).
+
+    ``Jlog3 = I + [theta]x / 2 + a(|theta|) [theta]x^2``; singular at ``|theta| = pi``.
+    """
+    a, _ = _log3_coefficient(float(np.linalg.norm(theta)))
+    k = _skew(theta)
+    result: FloatArray = np.eye(3) + 0.5 * k + a * (k @ k)
+    return result
+
+
+def log3_jacobian_dot(theta: FloatArray, theta_dot: FloatArray) -> FloatArray:
+    """d/dt ``Jlog3(theta)`` along ``d(theta)/dt``."""
+    t = float(np.linalg.norm(theta))
+    a, da = _log3_coefficient(t)
+    k, kd = _skew(theta), _skew(theta_dot)
+    t_dot = float(theta @ theta_dot) / t if t > 0 else 0.0
+    result: FloatArray = 0.5 * kd + da * t_dot * (k @ k) + a * (kd @ k + k @ kd)
+    return result
+
+
 class PoseTask(Task):
     """``y = (p, rpy)``: tip position [m] and roll-pitch-yaw [rad] in the world frame.
 
@@ -57,14 +99,23 @@ class PoseTask(Task):
     Pinocchio's (``pin.rpy.matrixToRpy``); E is singular at pitch = +-pi/2 (a
     representation singularity, reported by :class:`RepresentationSingularityError`).
 
+    With ``orientation="rotvec"`` (beyond the paper) the orientation is the rotation
+    vector ``theta = log3(R_ref' R)`` relative to a ``reference`` rotation (default the
+    world frame): ``J_o = Jlog3(theta) R' J_w`` (``R' J_w`` is the body angular Jacobian),
+    ``dJ_o/dt = dJlog3/dt R' J_w - Jlog3 [omega_b]x R' J_w + Jlog3 R' dJ_w``. It is
+    singular only at an angle pi from the reference: take the target's orientation as the
+    reference and regulation never comes near it.
+
     Args:
         robot: a 6-DOF arm.
-        orientation: the orientation parameterisation; ``"rpy"``.
+        orientation: ``"rpy"`` (the paper's minimal parameterisation) or ``"rotvec"``.
         frame: the output frame; defaults to ``robot.tip``.
-        max_condition: see :class:`~opfric.tasks.base.Task`; also bounds cond(E).
+        max_condition: see :class:`~opfric.tasks.base.Task`; also bounds cond(E) or
+            cond(Jlog3).
+        reference: for ``"rotvec"``, the reference rotation (3, 3), world to reference.
     """
 
-    angular = (3, 4, 5)
+    angular: tuple[int, ...] = (3, 4, 5)
 
     def __init__(
         self,
@@ -73,10 +124,19 @@ class PoseTask(Task):
         *,
         frame: str | None = None,
         max_condition: float = 1e4,
+        reference: ArrayLike | None = None,
     ) -> None:
         if orientation not in ORIENTATIONS:
             raise ChoiceError("orientation", orientation, ORIENTATIONS)
         self.orientation = orientation
+        if orientation == "rotvec":
+            self.angular = ()  # a rotation vector is not three periodic angles
+            R = np.eye(3) if reference is None else np.asarray(reference, dtype=float)
+            if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
+                raise GainError("reference", R.tolist(), "a 3 x 3 rotation matrix")
+            self.reference = R
+        elif reference is not None:
+            raise InvalidInputError("reference= is for orientation='rotvec' only")
         super().__init__(robot, frame=frame, max_condition=max_condition)
         # |cos(pitch)| below this makes cond(E) exceed max_condition (cond(E) ~ 2/|cos p|)
         self._min_cos_pitch = 2.0 / self.max_condition
@@ -86,6 +146,8 @@ class PoseTask(Task):
         return 6
 
     def evaluate(self, terms: FrameTerms) -> TaskState:
+        if self.orientation == "rotvec":
+            return self._evaluate_rotvec(terms)
         rpy = np.asarray(pin.rpy.matrixToRpy(terms.rotation))
         if abs(np.cos(rpy[1])) < self._min_cos_pitch:
             cond = float(np.linalg.cond(rpy_rate_matrix(rpy)))
@@ -105,9 +167,38 @@ class PoseTask(Task):
         y = np.concatenate((terms.position, rpy))
         return TaskState(y=y, jacobian=J, jacobian_dot=jdot, geometric=Jg)
 
+    def _evaluate_rotvec(self, terms: FrameTerms) -> TaskState:
+        R = terms.rotation
+        theta = np.asarray(pin.log3(self.reference.T @ R))
+        angle = float(np.linalg.norm(theta))
+        if np.pi - angle < 2.0 * np.pi / self.max_condition:
+            cond = float(np.linalg.cond(log3_jacobian(theta)))
+            raise RepresentationSingularityError(
+                None, cond, self.max_condition, detail=f"rotation angle {angle:.4f} rad ~ pi"
+            )
+        j_log = log3_jacobian(theta)
+        Jg = terms.jacobian
+        Jw_body = R.T @ Jg[3:]  # (3, nv)
+        J = np.empty_like(Jg)
+        J[:3] = Jg[:3]
+        J[3:] = j_log @ Jw_body
+        jdot = None
+        if terms.jacobian_dot is not None and terms.velocity is not None:
+            omega_b = Jw_body @ terms.velocity
+            theta_dot = j_log @ omega_b
+            jdot = np.empty_like(Jg)
+            jdot[:3] = terms.jacobian_dot[:3]
+            jdot[3:] = (
+                log3_jacobian_dot(theta, theta_dot) @ Jw_body
+                - j_log @ (_skew(omega_b) @ Jw_body)
+                + j_log @ (R.T @ terms.jacobian_dot[3:])
+            )
+        y = np.concatenate((terms.position, theta))
+        return TaskState(y=y, jacobian=J, jacobian_dot=jdot, geometric=Jg)
+
     def kernel_spec(self) -> tuple[int, np.ndarray] | None:
-        if overrides(self, PoseTask, "evaluate", "error"):
-            return None  # a subclass with its own maths runs the NumPy path
+        if overrides(self, PoseTask, "evaluate", "error") or self.orientation != "rpy":
+            return None  # a subclass with its own maths, or rotvec: the NumPy path
         return 1, np.zeros(0, dtype=np.int64)
 
     def __repr__(self) -> str:

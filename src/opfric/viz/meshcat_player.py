@@ -446,7 +446,8 @@ def _targets(traj: Trajectory, tip_last: FloatArray) -> _Target:
     """World target positions (and rotations) from ``traj.y_desired`` and its task.
 
     A :class:`~opfric.PositionTask` on axes ``"xz"`` sets x and z; the other coordinates
-    are the tip's at the last sample. A :class:`~opfric.PoseTask` gives ``(p, rpy)``.
+    are the tip's at the last sample. A :class:`~opfric.PoseTask` gives ``(p, rpy)``, or
+    ``(p, theta)`` with ``R = R_ref exp3(theta)`` for ``orientation="rotvec"``.
     """
     y_d = np.asarray(traj.y_desired, dtype=float)
     n, dim = y_d.shape
@@ -454,7 +455,12 @@ def _targets(traj: Trajectory, tip_last: FloatArray) -> _Target:
     position = np.tile(tip_last, (n, 1))
     if task.startswith("PoseTask") or (not task and dim == 6):
         position = y_d[:, :3].copy()
-        rotation = np.array([pin.rpy.rpyToMatrix(*row[3:6]) for row in y_d])
+        reference = traj.settings.get("orientation_reference")
+        if "orientation='rotvec'" in task and reference is not None:
+            r_ref = np.asarray(reference, dtype=float)
+            rotation = np.array([r_ref @ pin.exp3(np.asarray(row[3:6])) for row in y_d])
+        else:
+            rotation = np.array([pin.rpy.rpyToMatrix(*row[3:6]) for row in y_d])
         return _Target(position, rotation)
     match = re.match(r"PositionTask\(axes='([xyz]+)'", task)
     axes = match.group(1) if match else ("xyz"[:dim] if not task and dim <= 3 else "")
