@@ -24,3 +24,12 @@ def test_example_runs_and_converges(script, pattern, limit, capsys):
     match = re.search(pattern, out)
     assert match, out
     assert float(match.group(1)) < limit
+
+
+def test_readme_example_runs(capsys):
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    code = re.search(r"## Example\n+```python\n(.*?)```", readme, re.S)
+    assert code, "README has no example"
+    exec(compile(code.group(1), "README.md", "exec"), {})
+    printed = capsys.readouterr().out.split()
+    assert float(printed[-1]) < 1e-4
