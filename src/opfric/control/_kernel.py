@@ -162,9 +162,15 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
     """One sample of (7)-(9).
 
     Args:
-        task_kind, comp_kind: what to compute (TASK_*, COMP_* constants).
+        task_kind: TASK_POSITION or TASK_POSE_RPY.
+        comp_kind: one of the COMP_* constants of :mod:`opfric.control.compensation`.
         rows: the world axes of a position task.
-        position, rotation, J6, dJ6, M, nle: the Pinocchio pass.
+        position: tip position [m], (3,).
+        rotation: tip rotation, (3, 3).
+        J6: frame Jacobian (LOCAL_WORLD_ALIGNED), (6, n).
+        dJ6: its time variation, (6, n).
+        M: mass matrix, (n, n).
+        nle: C(q, v) v + g(q), (n,).
         v: measured joint velocity.
         params: :func:`pack_parameters`.
         state: (2, n), the observer's x and v_last, updated in place.

@@ -266,7 +266,8 @@ def build_scenario(
         q0: start given as joint angles [rad], one per joint (not with ``start``).
         plant: the plant's friction, one of :data:`PLANT_FRICTIONS` (default: the data
             file's model, else Dahl).
-        kp, kv: gains [1/s^2], [1/s]: a scalar, a diagonal or a matrix.
+        kp: gain Kp [1/s^2]: a scalar, a diagonal or a matrix.
+        kv: gain Kv [1/s]: a scalar, a diagonal or a matrix.
         k0: diagonal of the observer gain [s rad/(kg m^2)], a scalar or one per joint.
         dt: sampling period [s].
         duration: simulated time [s].

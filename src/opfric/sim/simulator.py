@@ -243,8 +243,9 @@ def simulate(
         robot: the plant's rigid-body model.
         controller: a controller built on a task of ``robot``, target set.
         friction: the plant's friction model (the truth).
-        q0, v0, z0: initial configuration, velocity (default rest) and friction state
-            (default zero).
+        q0: initial configuration, shape (nq,).
+        v0: initial joint velocity (default rest), shape (nv,).
+        z0: initial friction state of the plant (default zero), shape (state_dim,).
         duration: simulated time [s].
         sensor: :class:`IdealSensor` (default) or :class:`EncoderSensor`.
         substeps: plant steps per control period.
