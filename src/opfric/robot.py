@@ -69,10 +69,12 @@ class DynamicsTerms(FrameTerms):
     Attributes:
         mass_matrix: M(q) of (1) [kg m^2], shape (nv, nv).
         nonlinear: C(q, v) v + g(q) of (1) [N m], shape (nv,).
+        gravity: g(q) of (1) [N m], shape (nv,), when asked for (else ``None``).
     """
 
     mass_matrix: FloatArray
     nonlinear: FloatArray
+    gravity: FloatArray | None = None
 
 
 def bundled_robots_dir() -> Path:
@@ -360,14 +362,23 @@ class Robot:
     # --- one Pinocchio pass ---------------------------------------------------------
 
     def compute_terms(
-        self, q: FloatArray, v: FloatArray, frame_id: int | None = None
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        frame_id: int | None = None,
+        *,
+        gravity: bool = False,
     ) -> DynamicsTerms:
         """The single Pinocchio pass of a control step (inputs are not checked).
 
         Computes M(q), C(q, v) v + g(q), the placement of frame ``frame_id`` (default: the
-        tip), its LOCAL_WORLD_ALIGNED Jacobian and that Jacobian's time variation along v.
+        tip), its LOCAL_WORLD_ALIGNED Jacobian and that Jacobian's time variation along v;
+        with ``gravity``, also g(q) alone.
         """
         position, rotation, J, dJ, M, nle = self.compute_terms_raw(q, v, frame_id)
+        g = None
+        if gravity:
+            g = np.array(pin.computeGeneralizedGravity(self.model, self.data, q), dtype=float)
         return DynamicsTerms(
             position=position,
             rotation=rotation,
@@ -376,6 +387,7 @@ class Robot:
             velocity=v,
             mass_matrix=M.copy(),
             nonlinear=nle.copy(),
+            gravity=g,
         )
 
     def compute_terms_raw(

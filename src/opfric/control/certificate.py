@@ -44,6 +44,7 @@ from .._validation import FloatArray, positive_per_joint, positive_scalar
 from ..exceptions import InvalidInputError
 from ..friction.dahl import DahlFriction
 from ..robot import Robot
+from .base import TaskSpaceController
 from .compensation import Compensation
 from .controller import ResolvedAccelerationController
 from .dahl_observer import DahlObserver
@@ -116,6 +117,56 @@ def observer_gains_for_rate(
     return gains
 
 
+@dataclass(frozen=True)
+class DiscreteMargins:
+    """The discrete-time margins of an observer sampled every ``dt`` (module docstring).
+
+    Attributes:
+        observer_gain_per_sample: ``K0_i (M^-1)_ii sigma0_i dt`` per joint.
+        presliding_mode_per_sample: ``sqrt(sigma0_i (M^-1)_ii) dt`` per joint [rad].
+        warnings: one sentence per margin past its limit, naming the joint and a value
+            that would work.
+    """
+
+    observer_gain_per_sample: FloatArray
+    presliding_mode_per_sample: FloatArray
+    warnings: list[str]
+
+
+def _margins(
+    robot: Robot, m_inv_diag: FloatArray, sigma0: FloatArray, gains: FloatArray, dt: float
+) -> tuple[FloatArray, FloatArray, list[str]]:
+    gain = gains * m_inv_diag * sigma0 * dt
+    mode = np.sqrt(sigma0 * m_inv_diag) * dt
+    messages = []
+    names = robot.joint_names
+    for i in np.flatnonzero(gain > OBSERVER_GAIN_LIMIT):
+        k_ok = 0.5 * OBSERVER_GAIN_LIMIT / (m_inv_diag[i] * sigma0[i] * dt)
+        messages.append(
+            f"joint {names[i]!r}: observer correction per sample K0 (M^-1)_ii sigma0 dt = "
+            f"{gain[i]:.3g} > {OBSERVER_GAIN_LIMIT}; k0[{i}] = {k_ok:.3g} would work"
+        )
+    for i in np.flatnonzero(mode > PRESLIDING_MODE_LIMIT):
+        dt_ok = 0.5 * PRESLIDING_MODE_LIMIT / np.sqrt(sigma0[i] * m_inv_diag[i])
+        messages.append(
+            f"joint {names[i]!r}: presliding mode sqrt(sigma0 (M^-1)_ii) dt = {mode[i]:.3g} rad "
+            f"per sample > {PRESLIDING_MODE_LIMIT}; dt = {dt_ok:.3g} s would work"
+        )
+    return gain, mode, messages
+
+
+def discrete_margins(controller: TaskSpaceController, q: ArrayLike) -> DiscreteMargins | None:
+    """The discrete-time margins of ``controller``'s observer at ``q`` (``None`` without an
+    observer). They hold for any law that feeds the observer the acceleration it commands."""
+    known = observer_parameters(controller.compensation)
+    if known is None:
+        return None
+    sigma0, gains = known
+    robot = controller.robot
+    m_inv_diag = np.diag(np.linalg.inv(robot.mass_matrix(robot.check_q(q))))
+    return DiscreteMargins(*_margins(robot, m_inv_diag, sigma0, gains, controller.dt))
+
+
 def certificate(
     controller: ResolvedAccelerationController,
     q: ArrayLike,
@@ -128,10 +179,17 @@ def certificate(
 
     Sigma0 and K0 come from the controller's :class:`DahlObserver`; for another
     compensation, pass the plant's ``friction`` and the ``k0`` an observer would use.
+    The Lyapunov part (14) is that of the resolved-acceleration law (7).
 
     Raises:
-        InvalidInputError: no Sigma0/K0 to certify with.
+        InvalidInputError: no Sigma0/K0 to certify with, or not a resolved-acceleration
+            controller.
     """
+    if not isinstance(controller, ResolvedAccelerationController):
+        raise InvalidInputError(
+            f"certificate() is that of the resolved-acceleration law (7); got "
+            f"{type(controller).__name__} (use discrete_margins() for its observer)"
+        )
     comp = controller.compensation
     known = observer_parameters(comp)
     if known is not None:
@@ -165,24 +223,7 @@ def certificate(
     Q = np.array([[lam_kv, -0.5 * coupling], [-0.5 * coupling, a * lam_s]])
     pd = bool(np.linalg.eigvalsh(Q).min() > 0)
     c2 = observer_rate(M, sigma0, gains)
-    dt = controller.dt
-    m_inv_diag = np.diag(m_inv)
-    gain = gains * m_inv_diag * sigma0 * dt
-    mode = np.sqrt(sigma0 * m_inv_diag) * dt
-    messages = []
-    names = robot.joint_names
-    for i in np.flatnonzero(gain > OBSERVER_GAIN_LIMIT):
-        k_ok = 0.5 * OBSERVER_GAIN_LIMIT / (m_inv_diag[i] * sigma0[i] * dt)
-        messages.append(
-            f"joint {names[i]!r}: observer correction per sample K0 (M^-1)_ii sigma0 dt = "
-            f"{gain[i]:.3g} > {OBSERVER_GAIN_LIMIT}; k0[{i}] = {k_ok:.3g} would work"
-        )
-    for i in np.flatnonzero(mode > PRESLIDING_MODE_LIMIT):
-        dt_ok = 0.5 * PRESLIDING_MODE_LIMIT / np.sqrt(sigma0[i] * m_inv_diag[i])
-        messages.append(
-            f"joint {names[i]!r}: presliding mode sqrt(sigma0 (M^-1)_ii) dt = {mode[i]:.3g} rad "
-            f"per sample > {PRESLIDING_MODE_LIMIT}; dt = {dt_ok:.3g} s would work"
-        )
+    gain, mode, messages = _margins(robot, np.diag(m_inv), sigma0, gains, controller.dt)
     return Certificate(
         alpha_max=float(alpha_max),
         alpha_min=float(alpha_min),

@@ -3,26 +3,24 @@
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, gain_matrix, positive_scalar
-from ..exceptions import ChoiceError, InvalidInputError, ShapeError
+from .._validation import FloatArray
+from ..exceptions import ChoiceError, InvalidInputError
 from ..tasks.base import Task, TaskState
-from .compensation import Compensation, NoCompensation
+from .base import MarginWarning, TaskSpaceController
+from .compensation import Compensation
+
+__all__ = ["BACKENDS", "MarginWarning", "ResolvedAccelerationController"]
 
 BACKENDS = ("auto", "numba", "numpy")
 TASK_POSITION, TASK_POSE_RPY = 0, 1  # as in opfric.control._kernel
 
 
-class MarginWarning(UserWarning):
-    """A discrete-time margin of the loop is past its documented limit."""
-
-
-class ResolvedAccelerationController:
+class ResolvedAccelerationController(TaskSpaceController):
     """Resolved-acceleration control (7) plus a friction compensation, sampled every ``dt``.
 
     At each sample, from one Pinocchio pass at the measured ``(q, v)``:
@@ -63,28 +61,15 @@ class ResolvedAccelerationController:
         check_margins: bool = True,
         backend: str = "auto",
     ) -> None:
-        self.task = task
-        self.robot = task.robot
+        self.backend = "numpy"  # until the compiled path is set up below
+        super().__init__(
+            task, kp=kp, kv=kv, kv_size=task.dim, compensation=compensation, dt=dt,
+            check_margins=check_margins,
+        )  # fmt: skip
         n = task.dim
-        self._kp = gain_matrix("kp", kp, n)  # (n, n) [1/s^2]
-        self._kv = gain_matrix("kv", kv, n)  # (n, n) [1/s]
-        self.compensation = compensation if compensation is not None else NoCompensation()
-        if self.compensation.n_joints not in (None, self.robot.nv):
-            raise ShapeError(
-                f"compensation {self.compensation!r}",
-                (self.compensation.n_joints or 0,),
-                f"parameters for the robot's {self.robot.nv} joints",
-            )
-        self.dt = positive_scalar("dt", dt)
-        self.check_margins = check_margins
-        self.y_desired: FloatArray | None = None
-        self.q_desired: FloatArray | None = None
-        self._last_state: TaskState | None = None
         self._task_kind, self._rows = task.kernel_spec() or (0, np.zeros(0, dtype=np.int64))
         self._frame_id = task.frame_id
         self._min_cos_pitch = getattr(task, "_min_cos_pitch", 0.0)
-        # results of the last step, rows: tau, u, y, ytilde, z_hat, then scratch
-        self._out = np.zeros((8, n))
         self.backend = self._choose_backend(backend)
         self._J6: FloatArray | None = None
         self._cond1 = np.inf
@@ -95,52 +80,6 @@ class ResolvedAccelerationController:
             self._mats = np.zeros((3, n, n))  # analytical J, LU work
             self._piv = np.zeros(n, dtype=np.int64)
             self._pack()
-
-    # --- results of the last step (views, overwritten by the next step) ---------------
-
-    @property
-    def last_output(self) -> FloatArray:
-        """y = h(q) at the last step, shape (dim,)."""
-        row: FloatArray = self._out[2]
-        return row
-
-    @property
-    def last_error(self) -> FloatArray:
-        """The pose error y_d - y at the last step, shape (dim,)."""
-        row: FloatArray = self._out[3]
-        return row
-
-    @property
-    def last_u(self) -> FloatArray:
-        """The resolved joint acceleration u of the last step [rad/s^2], shape (nv,)."""
-        row: FloatArray = self._out[1]
-        return row
-
-    @property
-    def last_z_hat(self) -> FloatArray:
-        """The friction state estimate used in the last torque, shape (state_dim,)."""
-        row: FloatArray = self._out[4, : self.compensation.state_dim]
-        return row
-
-    @property
-    def kp(self) -> FloatArray:
-        """Kp [1/s^2], (n, n); set with a scalar, diagonal or matrix."""
-        return self._kp
-
-    @kp.setter
-    def kp(self, value: ArrayLike) -> None:
-        self._kp = gain_matrix("kp", value, self.task.dim)
-        self._pack()
-
-    @property
-    def kv(self) -> FloatArray:
-        """Kv [1/s], (n, n); set with a scalar, diagonal or matrix."""
-        return self._kv
-
-    @kv.setter
-    def kv(self, value: ArrayLike) -> None:
-        self._kv = gain_matrix("kv", value, self.task.dim)
-        self._pack()
 
     def _pack(self) -> None:
         """Gather what the compiled step reads: constants and the observer's live state."""
@@ -181,44 +120,6 @@ class ResolvedAccelerationController:
                 )
             return "numpy"
         return "numba"
-
-    # --- set-up -------------------------------------------------------------------------
-
-    def set_target(self, y_desired: ArrayLike, *, q_guess: ArrayLike | None = None) -> None:
-        """Set the constant target pose y_d.
-
-        The target is checked by inverse kinematics from ``q_guess`` (default: the last
-        configuration given to :meth:`reset`, else the neutral one): a target the task
-        cannot reach, or one at a singular configuration, is refused.
-
-        Raises:
-            InverseKinematicsError: the target is unreachable.
-            SingularityError: the target's configuration is singular.
-        """
-        y_d = self.task.check_output(y_desired, "y_desired")
-        guess = q_guess if q_guess is not None else getattr(self, "_q_reset", None)
-        self.q_desired = self.task.inverse_kinematics(y_d, guess)
-        self.y_desired = y_d
-        self._pack()
-
-    def reset(
-        self, q: ArrayLike, v: ArrayLike | None = None, *, z_hat0: ArrayLike | None = None
-    ) -> None:
-        """Start a run at ``(q, v)`` (``v`` defaults to rest), with estimate ``z_hat0``."""
-        qq = self.robot.check_q(q)
-        vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
-        self._q_reset = qq
-        self.compensation.reset(vv, z_hat0)
-        self._out[4, : self.compensation.state_dim] = self.compensation.z_hat
-        self._pack()
-        if self.check_margins and self.compensation.state_dim:
-            from .certificate import certificate, observer_parameters
-
-            if observer_parameters(self.compensation) is None:
-                return
-
-            for message in certificate(self, qq).warnings:
-                warnings.warn(message, MarginWarning, stacklevel=2)
 
     # --- the control step ---------------------------------------------------------------
 
@@ -292,22 +193,4 @@ class ResolvedAccelerationController:
 
     def settings(self) -> dict[str, Any]:
         """The controller's parameters, as plain data (saved with a trajectory)."""
-        comp = self.compensation
-        out: dict[str, Any] = {
-            "controller": type(self).__name__,
-            "task": repr(self.task),
-            "kp": self.kp.tolist(),
-            "kv": self.kv.tolist(),
-            "dt": self.dt,
-            "compensation": repr(comp),
-            "backend": self.backend,
-        }
-        if self.y_desired is not None:
-            out["y_desired"] = self.y_desired.tolist()
-        return out
-
-    def __repr__(self) -> str:
-        return (
-            f"ResolvedAccelerationController({self.task!r}, compensation={self.compensation!r}, "
-            f"dt={self.dt})"
-        )
+        return {**super().settings(), "backend": self.backend}

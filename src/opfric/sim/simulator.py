@@ -33,7 +33,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, positive_scalar
-from ..control.controller import BACKENDS, ResolvedAccelerationController
+from ..control.base import TaskSpaceController
+from ..control.controller import BACKENDS
 from ..exceptions import (
     ChoiceError,
     DivergenceError,
@@ -216,7 +217,7 @@ def _plant_backend(backend: str, known: bool, friction: FrictionModel) -> str:
 
 def simulate(
     robot: Robot,
-    controller: ResolvedAccelerationController,
+    controller: TaskSpaceController,
     *,
     friction: FrictionModel,
     q0: ArrayLike,

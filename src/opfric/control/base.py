@@ -1,0 +1,197 @@
+"""What every task-space regulator shares: gains, target, compensation, results, settings.
+
+A controller samples ``(q, v)`` every ``dt``, computes a torque from one Pinocchio pass,
+and advances its compensation's state once. It hands the compensation the joint
+acceleration ``u`` it commands, the one for which ``tau = M u + C qd + g + tau_f``: that
+identity is what the Dahl observer's error dynamics (11) rest on, whatever the law.
+"""
+
+from __future__ import annotations
+
+import warnings
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, gain_matrix, positive_scalar
+from ..exceptions import ShapeError
+from ..tasks.base import Task, TaskState
+from .compensation import Compensation, NoCompensation
+
+
+class MarginWarning(UserWarning):
+    """A discrete-time margin of the loop is past its documented limit."""
+
+
+class TaskSpaceController(ABC):
+    """Base class: regulation of ``task``'s output to a constant target.
+
+    Args:
+        task: the output y = h(q), with ``task.dim == robot.nv``.
+        kp: proportional gain, (dim, dim): a scalar, a diagonal or an SPD matrix.
+        kv: derivative gain, (kv_size, kv_size), same forms.
+        kv_size: the size of ``kv`` (task or joint space).
+        compensation: the friction compensation (default :class:`NoCompensation`).
+        dt: sampling period [s].
+        check_margins: warn at :meth:`reset` when a discrete-time margin of the observer
+            (:func:`~opfric.control.certificate.discrete_margins`) is past its limit.
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        *,
+        kp: ArrayLike,
+        kv: ArrayLike,
+        kv_size: int,
+        compensation: Compensation | None,
+        dt: float,
+        check_margins: bool,
+    ) -> None:
+        self.task = task
+        self.robot = task.robot
+        n = task.dim
+        self._kp = gain_matrix("kp", kp, n)  # (n, n)
+        self._kv_size = kv_size
+        self._kv = gain_matrix("kv", kv, kv_size)
+        self.compensation = compensation if compensation is not None else NoCompensation()
+        if self.compensation.n_joints not in (None, self.robot.nv):
+            raise ShapeError(
+                f"compensation {self.compensation!r}",
+                (self.compensation.n_joints or 0,),
+                f"parameters for the robot's {self.robot.nv} joints",
+            )
+        self.dt = positive_scalar("dt", dt)
+        self.check_margins = check_margins
+        self.y_desired: FloatArray | None = None
+        self.q_desired: FloatArray | None = None
+        self._last_state: TaskState | None = None
+        # results of the last step, rows: tau, u, y, ytilde, z_hat, then scratch
+        self._out = np.zeros((8, n))
+
+    # --- gains ----------------------------------------------------------------------------
+
+    @property
+    def kp(self) -> FloatArray:
+        """Kp, (dim, dim); set with a scalar, diagonal or matrix."""
+        return self._kp
+
+    @kp.setter
+    def kp(self, value: ArrayLike) -> None:
+        self._kp = gain_matrix("kp", value, self.task.dim)
+        self._pack()
+
+    @property
+    def kv(self) -> FloatArray:
+        """Kv; set with a scalar, diagonal or matrix."""
+        return self._kv
+
+    @kv.setter
+    def kv(self, value: ArrayLike) -> None:
+        self._kv = gain_matrix("kv", value, self._kv_size)
+        self._pack()
+
+    def _pack(self) -> None:  # noqa: B027 - a hook, empty unless a compiled path needs it
+        """Called when gains, target or state arrays change (a compiled path re-reads)."""
+
+    # --- results of the last step (views, overwritten by the next step) ---------------
+
+    @property
+    def last_output(self) -> FloatArray:
+        """y = h(q) at the last step, shape (dim,)."""
+        row: FloatArray = self._out[2]
+        return row
+
+    @property
+    def last_error(self) -> FloatArray:
+        """The pose error y_d - y at the last step, shape (dim,)."""
+        row: FloatArray = self._out[3]
+        return row
+
+    @property
+    def last_u(self) -> FloatArray:
+        """The joint acceleration u the last step commanded [rad/s^2], shape (nv,)."""
+        row: FloatArray = self._out[1]
+        return row
+
+    @property
+    def last_z_hat(self) -> FloatArray:
+        """The friction state estimate used in the last torque, shape (state_dim,)."""
+        row: FloatArray = self._out[4, : self.compensation.state_dim]
+        return row
+
+    @property
+    def last_state(self) -> TaskState | None:
+        """Output and Jacobians of the last step."""
+        return self._last_state
+
+    # --- set-up -------------------------------------------------------------------------
+
+    def set_target(self, y_desired: ArrayLike, *, q_guess: ArrayLike | None = None) -> None:
+        """Set the constant target pose y_d.
+
+        The target is checked by inverse kinematics from ``q_guess`` (default: the last
+        configuration given to :meth:`reset`, else the neutral one): a target the task
+        cannot reach, or one at a singular configuration, is refused.
+
+        Raises:
+            InverseKinematicsError: the target is unreachable.
+            SingularityError: the target's configuration is singular.
+        """
+        y_d = self.task.check_output(y_desired, "y_desired")
+        guess = q_guess if q_guess is not None else getattr(self, "_q_reset", None)
+        self.q_desired = self.task.inverse_kinematics(y_d, guess)
+        self.y_desired = y_d
+        self._pack()
+
+    def reset(
+        self, q: ArrayLike, v: ArrayLike | None = None, *, z_hat0: ArrayLike | None = None
+    ) -> None:
+        """Start a run at ``(q, v)`` (``v`` defaults to rest), with estimate ``z_hat0``."""
+        qq = self.robot.check_q(q)
+        vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
+        self._q_reset = qq
+        self.compensation.reset(vv, z_hat0)
+        self._out[4, : self.compensation.state_dim] = self.compensation.z_hat
+        self._pack()
+        if self.check_margins and self.compensation.state_dim:
+            from .certificate import discrete_margins
+
+            margins = discrete_margins(self, qq)
+            for message in margins.warnings if margins is not None else []:
+                warnings.warn(message, MarginWarning, stacklevel=2)
+
+    # --- the control step ---------------------------------------------------------------
+
+    @abstractmethod
+    def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """One sample: the torque [N m] for measured ``(q, v)``; advances the state."""
+
+    def check_singularity(self, q: FloatArray) -> None:
+        """Raise :class:`SingularityError` if the last step's configuration is singular
+        for this law (a law that inverts no Jacobian may accept it)."""
+        state = self.last_state
+        if state is not None:
+            self.task.check_singularity(state, q)
+
+    def settings(self) -> dict[str, Any]:
+        """The controller's parameters, as plain data (saved with a trajectory)."""
+        out: dict[str, Any] = {
+            "controller": type(self).__name__,
+            "task": repr(self.task),
+            "kp": self.kp.tolist(),
+            "kv": self.kv.tolist(),
+            "dt": self.dt,
+            "compensation": repr(self.compensation),
+        }
+        if self.y_desired is not None:
+            out["y_desired"] = self.y_desired.tolist()
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}({self.task!r}, compensation={self.compensation!r}, "
+            f"dt={self.dt})"
+        )
