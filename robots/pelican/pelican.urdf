@@ -1,8 +1,11 @@
 <?xml version="1.0"?>
 <!--
   Pelican: the two-link direct-drive planar arm of the paper (Kelly, Santibanez and Loria,
-  "Control of Robot Manipulators in Joint Space", Springer 2005). Parameters and their
-  sources: shared/PELICAN.md, repeated in pelican.toml beside this file.
+  "Control of Robot Manipulators in Joint Space", Springer 2005). Sources: link lengths and
+  the output map from the paper; centres of mass, masses and inertias are the book's
+  values (as used in public code of that book; one source gives I2 = 0.01616, most use
+  0.0116); the torque limits 150 and 15 N m are the commonly cited ones. Friction and the
+  experiment: pelican.toml beside this file.
 
   The arm moves in the world x-z plane; both joint axes are (0, -1, 0), so that with
   gravity along -z the tip's world (x, z) equals the paper's output
