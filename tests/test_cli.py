@@ -369,3 +369,17 @@ def test_help_exits_0():
     code, stdout, _ = _run(["simulate", "--help"])
     assert code == 0
     assert "--compensation {none,viscous,coulomb,dahl,lugre}" in stdout
+
+
+def test_a_run_with_locked_joints_plays_back(tmp_path):
+    run, page = tmp_path / "z1.npz", tmp_path / "z1.html"
+    argv = ["simulate", "--robot", "z1", "--tip", "link06", "--compensation", "dahl"]
+    for lock in ("joint4=0.3", "joint5=-0.2", "joint6=0.1", "jointGripper"):
+        argv += ["--lock", lock]
+    code, _, stderr = _run([*argv, "--duration", "0.05", "--out", str(run)])
+    assert code == 0, stderr
+    assert opfric.Trajectory.load(run).settings["locked_joints"]["joint5"] == -0.2
+    code, stdout, stderr = _run(["play", str(run), "--html", str(page)])
+    assert code == 0, stderr
+    assert f"wrote {page}" in stdout
+    assert page.stat().st_size > 100_000  # the robot's meshes are in the page
