@@ -16,6 +16,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
     [
         ("pelican_dahl.py", r"final pose error (\S+) m", 1e-4),
         ("ur5_pose.py", r"final position error (\S+) m", 1e-4),
+        ("transpose_jacobian.py", r"transpose Jacobian: final pose error (\S+) m", 1e-6),
     ],
 )
 def test_example_runs_and_converges(script, pattern, limit, capsys):
