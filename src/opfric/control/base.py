@@ -169,6 +169,18 @@ class TaskSpaceController(ABC):
     def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """One sample: the torque [N m] for measured ``(q, v)``; advances the state."""
 
+    def _advance(self, v: FloatArray, u: FloatArray, state: TaskState, error: FloatArray) -> None:
+        """After the torque: record the step and advance the compensation over ``dt``.
+
+        ``z_hat`` is read before the advance: it is the estimate the torque used.
+        """
+        comp, out = self.compensation, self._out
+        if comp.state_dim:
+            out[4, : comp.state_dim] = comp.z_hat
+        comp.advance(v, u, self.dt)
+        self._last_state = state
+        out[1], out[2], out[3] = u, state.y, error
+
     def check_singularity(self, q: FloatArray) -> None:
         """Raise :class:`SingularityError` if the last step's configuration is singular
         for this law (a law that inverts no Jacobian may accept it)."""

@@ -147,12 +147,7 @@ class ResolvedAccelerationController(TaskSpaceController):
         u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
         comp = self.compensation
         tau: FloatArray = terms.mass_matrix @ u + terms.nonlinear + comp.torque(v)
-        out = self._out
-        if comp.state_dim:
-            out[4, : comp.state_dim] = comp.z_hat
-        comp.advance(v, u, self.dt)
-        self._last_state = state
-        out[1], out[2], out[3] = u, state.y, error
+        self._advance(v, u, state, error)
         return tau
 
     def _step_compiled(self, q: FloatArray, v: FloatArray) -> FloatArray:

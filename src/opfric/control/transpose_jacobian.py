@@ -86,12 +86,7 @@ class TransposeJacobianController(TaskSpaceController):
         )
         comp = self.compensation
         tau: FloatArray = nominal + g + comp.torque(v)
-        out = self._out
-        if comp.state_dim:
-            out[4, : comp.state_dim] = comp.z_hat
-        comp.advance(v, u, self.dt)
-        self._last_state = state
-        out[1], out[2], out[3] = u, state.y, error
+        self._advance(v, u, state, error)
         return tau
 
     def check_singularity(self, q: FloatArray) -> None:
