@@ -236,3 +236,28 @@ def test_encoder_velocity_across_the_wrap_of_a_continuous_joint(kinova):
     q_meas, v_meas = sensor.measure(kinova.q_from_angles(angles), np.zeros(6))
     assert v_meas[0] == pytest.approx(2.0, rel=1e-3)  # not -(2 pi - 2e-3) / 1e-3
     np.testing.assert_allclose(kinova.angles_from_q(q_meas)[0], -np.pi + 1e-3, atol=1e-6)
+
+
+def test_a_run_stopped_inside_a_control_step_keeps_only_complete_samples(ur5):
+    """A representation singularity raised by the step itself: no half-written row."""
+    task = opfric.PoseTask(ur5, max_condition=1e4)
+    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
+    ctrl = opfric.ResolvedAccelerationController(task, kp=60, kv=25, backend="numpy")
+    ctrl.set_target(task.output(q0), q_guess=q0)
+    calls = {"n": 0}
+    step = ctrl.step
+
+    def failing_step(q, v):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise opfric.exceptions.RepresentationSingularityError(q.tolist(), 1e5, 1e4, 1.57)
+        return step(q, v)
+
+    ctrl.step = failing_step
+    with pytest.raises(SimulationSingularityError) as info:
+        opfric.simulate(ur5, ctrl, friction=opfric.ViscousFriction(np.full(6, 0.1)), q0=q0,
+                        duration=0.1)  # fmt: skip
+    traj = info.value.trajectory
+    assert len(traj) == 4
+    assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.tau))
+    np.testing.assert_allclose(traj.t, [0.0, 1e-3, 2e-3, 3e-3])

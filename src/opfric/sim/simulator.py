@@ -333,7 +333,7 @@ def simulate(
     sensor.reset(robot, q, v, dt)
     q_meas, v_meas = sensor.measure(q, v)
     controller.reset(q_meas, v_meas)
-    k = 0
+    k = filled = 0  # the sample being computed, and how many rows are complete
     try:
         for k in range(n_samples):
             if k:
@@ -345,6 +345,7 @@ def simulate(
             rows_zh[k] = controller.last_z_hat
             finite = clip(tau, limit, rows_sat[k])
             rows_tau[k] = tau
+            filled = k + 1
             if check_singularity:
                 controller.check_singularity(q_meas)
             if not finite:
@@ -359,16 +360,16 @@ def simulate(
                 )
     except SingularityError as exc:
         raise SimulationSingularityError(
-            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(k + 1, f"singular: {exc}")
+            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(filled, f"singular: {exc}")
         ) from exc
     except DivergenceError as exc:
-        raise DivergenceError(str(exc), trajectory(k + 1, f"diverged: {exc}")) from None
+        raise DivergenceError(str(exc), trajectory(filled, f"diverged: {exc}")) from None
     except KeyboardInterrupt:
         raise SimulationInterruptedError(
-            f"interrupted at t = {k * dt:.4f} s", trajectory(k, "interrupted")
+            f"interrupted at t = {k * dt:.4f} s", trajectory(filled, "interrupted")
         ) from None
     except (FloatingPointError, np.linalg.LinAlgError) as exc:
         raise SimulationError(
-            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(k, f"failed: {exc}")
+            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(filled, f"failed: {exc}")
         ) from exc
     return trajectory(n_samples, "complete")
