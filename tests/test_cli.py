@@ -318,9 +318,10 @@ def test_ctrl_c_saves_the_samples_so_far(tmp_path, monkeypatch):
     )
     assert code == 130
     assert "interrupted at t = 0.2490 s" in stderr
-    assert f"the 249 samples computed are saved in {run}" in stderr
+    # interrupted in the plant step after sample 249: samples 0..249 are complete, kept
+    assert f"the 250 samples computed are saved in {run}" in stderr
     traj = opfric.Trajectory.load(run)
-    assert (len(traj), traj.status) == (249, "interrupted")
+    assert (len(traj), traj.status) == (250, "interrupted")
 
 
 def test_play_refuses_corrupt_and_foreign_files(tmp_path):
