@@ -12,6 +12,7 @@ from opfric.control.certificate import certificate, observer_rate
 from opfric.exceptions import SimulationError
 
 from .pelican_setup import FRICTION, START, TARGET, controller, observer, plant
+from .ur5_setup import ur5_case
 
 
 @pytest.fixture(scope="module")
@@ -146,15 +147,7 @@ def test_lyapunov_function_does_not_increase(pelican):
 
 
 def test_ur5_pose_regulation_with_dahl_friction(ur5):
-    task = opfric.PoseTask(ur5, orientation="rpy")
-    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
-    friction = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
-    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
-    q_goal = ur5.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
-    k0 = opfric.control.observer_gains_for_rate(ur5, q0, friction.sigma0, rate=60.0)
-    comp = opfric.DahlObserver(friction, k0=k0)
-    ctrl = opfric.ResolvedAccelerationController(task, kp=60, kv=25, compensation=comp, dt=1e-3)
-    ctrl.set_target(task.output(q_goal), q_guess=q_goal)
+    ctrl, friction, q0, _ = ur5_case(ur5)
     traj = opfric.simulate(ur5, ctrl, friction=friction, q0=q0, duration=4.0)
     e = traj.error[-1]
     assert np.abs(e[:3]).max() < 1e-4

@@ -17,6 +17,7 @@ from opfric.exceptions import (
 )
 
 from .pelican_setup import FRICTION, START, controller, observer, plant
+from .ur5_setup import ur5_case
 
 
 def _deviation_from_reference(robot, ctrl, friction, q0, duration):
@@ -39,16 +40,7 @@ def test_integrator_matches_radau_reference_pelican(pelican):
 
 
 def test_integrator_matches_radau_reference_ur5(ur5):
-    task = opfric.PoseTask(ur5)
-    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
-    friction = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
-    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
-    goal = ur5.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
-    k0 = opfric.control.observer_gains_for_rate(ur5, q0, friction.sigma0, rate=60.0)
-    ctrl = opfric.ResolvedAccelerationController(
-        task, kp=60, kv=25, compensation=opfric.DahlObserver(friction, k0=k0)
-    )
-    ctrl.set_target(task.output(goal), q_guess=goal)
+    ctrl, friction, q0, _ = ur5_case(ur5)
     err, traj = _deviation_from_reference(ur5, ctrl, friction, q0, 0.3)
     assert err < 1e-5, err
     assert np.abs(traj.v).max() > 0.3

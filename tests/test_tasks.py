@@ -18,6 +18,8 @@ from opfric.exceptions import (
 from opfric.robot import FrameTerms
 from opfric.tasks.pose import rpy_rate_matrix, rpy_rate_matrix_inverse
 
+from .ur5_setup import GOAL_ANGLES, ur5_case
+
 EPS = 1e-6
 #: the largest finite-difference errors seen, reported at the end of the session
 LARGEST_ERROR: dict[str, float] = {}
@@ -222,19 +224,12 @@ def test_rotvec_options_are_checked(ur5):
 
 
 def test_ur5_regulates_with_the_rotation_vector(ur5):
-    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
-    goal = ur5.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
+    goal = ur5.q_from_angles(GOAL_ANGLES)
     task = opfric.PoseTask(
         ur5, orientation="rotvec", reference=ur5.frame_terms(goal).rotation
     )  # the target's orientation: y_d = (p_d, 0), far from the singularity at pi
-    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
-    plant = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
-    k0 = opfric.control.observer_gains_for_rate(ur5, q0, plant.sigma0, rate=60.0)
-    ctrl = opfric.ResolvedAccelerationController(
-        task, kp=60, kv=25, compensation=opfric.DahlObserver(plant, k0=k0)
-    )
+    ctrl, plant, q0, _ = ur5_case(ur5, task)
     assert ctrl.backend == "numpy"
-    ctrl.set_target(task.output(goal), q_guess=goal)
     traj = opfric.simulate(ur5, ctrl, friction=plant, q0=q0, duration=4.0)
     e = traj.error[-1]
     assert np.abs(e[:3]).max() < 1e-4

@@ -44,6 +44,7 @@ from opfric.exceptions import (
 from opfric.viz import meshcat_player
 
 from .pelican_setup import controller, observer, plant
+from .ur5_setup import ur5_case
 
 CHROMIUM = next(
     (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p),
@@ -68,15 +69,7 @@ def pelican_run(pelican):
 @pytest.fixture(scope="module")
 def ur5_run(ur5):
     """A PoseTask move of the ur5 (as in test_closed_loop), 1 s of it."""
-    task = opfric.PoseTask(ur5, orientation="rpy")
-    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
-    friction = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
-    q0 = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
-    q_goal = ur5.q_from_angles([0.5, -1.0, 1.1, -1.5, -1.2, 0.6])
-    k0 = opfric.control.observer_gains_for_rate(ur5, q0, friction.sigma0, rate=60.0)
-    comp = opfric.DahlObserver(friction, k0=k0)
-    ctrl = opfric.ResolvedAccelerationController(task, kp=60, kv=25, compensation=comp, dt=1e-3)
-    ctrl.set_target(task.output(q_goal), q_guess=q_goal)
+    ctrl, friction, q0, _ = ur5_case(ur5)
     return opfric.simulate(ur5, ctrl, friction=friction, q0=q0, duration=1.0)
 
 

@@ -90,6 +90,8 @@ class Plant:
         self.substeps = int(substeps)
         self.integrator = integrator
         self._spec = friction.kernel_spec()
+        self._net, self._v_mid = np.empty(robot.nv), np.empty(robot.nv)
+        self._q_mid = np.empty(robot.nq)
         self.backend = _plant_backend(backend, self._spec is not None, friction)
 
     def acceleration(
@@ -134,7 +136,7 @@ class Plant:
         model, data, aba = self.robot.model, self.robot.data, pin.aba
         direct = self.robot.nq == self.robot.nv
         q, v, z = q.copy(), v.copy(), z.copy()
-        net, v_mid, q_mid = np.empty_like(v), np.empty_like(v), np.empty_like(q)
+        net, v_mid, q_mid = self._net, self._v_mid, self._q_mid  # scratch, kept
         h = dt / self.substeps
         relax_h = 0.5 * h  # two half steps with the same v in a row make one whole step
         for _ in range(self.substeps):
