@@ -229,6 +229,18 @@ class SimulationInterruptedError(SimulationError):
     """The run was interrupted (Ctrl-C); ``trajectory`` holds the samples so far."""
 
 
+class OutputPathError(OpfricError, OSError):
+    """A file cannot be written where asked (no such folder, read-only, disk full, ...)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path!r}: {reason}")
+
+    def __str__(self) -> str:  # OSError's own __str__ would show the errno form
+        return str(self.args[0])
+
+
 class TrajectoryFileError(OpfricError):
     """A trajectory file is missing, corrupt, or not written by opfric."""
 
@@ -236,6 +248,14 @@ class TrajectoryFileError(OpfricError):
         self.path = path
         self.reason = reason
         super().__init__(f"cannot read trajectory file {path!r}: {reason}")
+
+
+# --- warnings -----------------------------------------------------------------------------
+
+
+class OpfricWarning(UserWarning):
+    """Base class of every warning opfric issues (a margin past its limit, a saturated
+    run, ...): filter them all with ``warnings.filterwarnings("ignore", category=...)``."""
 
 
 # --- optional dependencies --------------------------------------------------------------

@@ -1,0 +1,117 @@
+"""Files the library writes: always to a temporary name beside the target, then renamed.
+
+A target is therefore either its old content or the complete new one, never a truncated
+file: a full disk, an exception in the writer or a second Ctrl-C during the write leaves
+the old file in place (``os.replace`` is atomic on POSIX and Windows within one folder).
+Every writer of opfric (trajectories, figures, HTML, JSON, TOML, CSV) goes through
+:func:`atomic_path` or the two helpers built on it.
+
+:func:`check_output_path` is the check a long run makes *before* it starts, so that a
+run is not computed only to find that its result cannot be saved.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from .exceptions import OutputPathError
+
+__all__ = ["atomic_path", "check_output_path", "write_bytes", "write_text"]
+
+
+def check_output_path(path: str | Path, *, what: str = "output") -> Path:
+    """Check that a file can be written at ``path`` (its folder is created if needed).
+
+    Args:
+        path: The file to be written later.
+        what: What the file is, for the message (``"trajectory"``, ``"figure"``, ...).
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputPathError: the path is a folder or not a regular file (a device such as
+            ``/dev/full``), its folder cannot be created, or a file cannot be created in it
+            (read-only, no such device, ...).
+    """
+    p = Path(path)
+    if p.name in ("", ".", ".."):
+        raise OutputPathError(str(path), f"the {what} path names no file")
+    if p.is_dir():
+        raise OutputPathError(str(path), f"the {what} path is a folder; give a file name")
+    if p.exists() and not p.is_file():
+        # a device (/dev/full), a pipe or a socket: renaming onto it would replace it
+        raise OutputPathError(
+            str(path), f"it is not a regular file (a device or a pipe); give a file for the {what}"
+        )
+    folder = p.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(
+            str(path), f"cannot create its folder {str(folder)!r}: {exc}"
+        ) from None
+    if not folder.is_dir():
+        raise OutputPathError(str(path), f"{str(folder)!r} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise OutputPathError(
+            str(path), f"cannot write in {str(folder)!r}: {exc.strerror or exc}"
+        ) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, *, what: str = "output") -> Iterator[Path]:
+    """A temporary path beside ``path``, renamed onto it when the block ends cleanly.
+
+    Write the file at the yielded path; if the block raises (or is interrupted), the
+    temporary file is removed and ``path`` keeps its old content.
+
+    Raises:
+        OutputPathError: the folder cannot be written, or writing or renaming failed
+            (``ENOSPC``, ``EIO``, ...); the message names the target.
+    """
+    target = check_output_path(path, what=what)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        _fsync(tmp)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise OutputPathError(
+            str(target), f"writing the {what} failed: {exc.strerror or exc}"
+        ) from None
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_bytes(path: str | Path, data: bytes, *, what: str = "output") -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_path`); returns the path."""
+    with atomic_path(path, what=what) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str, *, what: str = "output") -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`)."""
+    return write_bytes(path, text.encode("utf-8"), what=what)
