@@ -296,6 +296,7 @@ def simulate(
         "tip": task.frame,
         "locked_joints": robot.locked_joints,
         "task": repr(task),
+        "task_settings": task.settings(),
         "angular": list(task.angular),
         "orientation_reference": _orientation_reference(task),
         "friction": repr(friction),

@@ -3,5 +3,6 @@
 from .base import Task, TaskState
 from .pose import PoseTask
 from .position import PositionTask
+from .settings import task_from_settings
 
-__all__ = ["PoseTask", "PositionTask", "Task", "TaskState"]
+__all__ = ["PoseTask", "PositionTask", "Task", "TaskState", "task_from_settings"]

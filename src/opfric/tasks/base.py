@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -75,6 +76,15 @@ class Task(ABC):
     def kernel_spec(self) -> tuple[int, np.ndarray] | None:
         """``(kind, rows)`` for the compiled control step, or ``None`` if unknown."""
         return None
+
+    def settings(self) -> dict[str, Any]:
+        """The task as plain data (JSON-ready), rebuilt by :func:`~opfric.tasks.task_from_settings`.
+
+        The base class gives what every task has: ``frame`` (the output frame's name) and
+        ``max_condition``; a task opfric can rebuild adds its ``kind`` and its options.
+        ``kind`` is ``None`` here: a task of another class is recorded but not rebuilt.
+        """
+        return {"kind": None, "frame": self.frame, "max_condition": self.max_condition}
 
     # --- convenience wrappers (each runs a kinematics pass) ---------------------------
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
@@ -203,3 +205,15 @@ class PoseTask(Task):
 
     def __repr__(self) -> str:
         return f"PoseTask(orientation={self.orientation!r}, frame={self.frame!r})"
+
+    def settings(self) -> dict[str, Any]:
+        """``{"kind": "pose", "orientation": ..., "reference": ..., "frame": ...,
+        "max_condition": ...}``; ``reference`` is the (3, 3) rotation as nested lists for
+        ``"rotvec"``, ``None`` for ``"rpy"``."""
+        reference = self.reference.tolist() if self.orientation == "rotvec" else None
+        return {
+            **super().settings(),
+            "kind": "pose",
+            "orientation": self.orientation,
+            "reference": reference,
+        }

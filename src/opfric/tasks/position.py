@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._overrides import overrides
@@ -61,3 +63,7 @@ class PositionTask(Task):
 
     def __repr__(self) -> str:
         return f"PositionTask(axes={self.axes!r}, frame={self.frame!r})"
+
+    def settings(self) -> dict[str, Any]:
+        """``{"kind": "position", "axes": ..., "frame": ..., "max_condition": ...}``."""
+        return {**super().settings(), "kind": "position", "axes": self.axes}
