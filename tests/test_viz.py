@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import dataclasses
 import io
 import json
+import os
 import queue
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -35,13 +38,16 @@ import pytest
 import opfric
 import opfric.viz
 from opfric.exceptions import (
+    ChoiceError,
+    FrameNotFoundError,
     GainError,
     MissingDependencyError,
     OpfricError,
+    OutputPathError,
     ShapeError,
     TrajectoryFileError,
 )
-from opfric.viz import meshcat_player
+from opfric.viz import player, scene, server, targets
 
 from .pelican_setup import controller, observer, plant
 from .ur5_setup import ur5_case
@@ -308,14 +314,14 @@ def test_html_is_one_self_contained_file(pelican_html, ur5_html):
 def record_servers(monkeypatch):
     """The meshcat server processes started (to check that they were stopped)."""
     started: list[subprocess.Popen[bytes]] = []
-    start = meshcat_player._start_server
+    start = server.start_server
 
     def recording_start(meshcat):
         proc, url = start(meshcat)
         started.append(proc)
         return proc, url
 
-    monkeypatch.setattr(meshcat_player, "_start_server", recording_start)
+    monkeypatch.setattr(server, "start_server", recording_start)
     return started
 
 
@@ -351,7 +357,7 @@ def test_ur5_page_draws_the_meshes_and_moves_them(browser, ur5_html, ur5_run, tm
     page = ur5_html.read_text(encoding="utf-8")
     hidden_html.write_text(page.replace("</body>", hide + "</body>"), encoding="utf-8")
     start_img = browser.shot(f"{ur5_html.as_uri()}#t=0", at_time(0.0))
-    # every part of every mesh has one material (meshcat nests lists, see meshcat_player)
+    # every part of every mesh has one material (meshcat nests lists: assets/materials.js)
     nested = browser.evaluate(
         "(() => { let n = 0; viewer.scene.traverse(o => {"
         " if (Array.isArray(o.material) && o.material.some(Array.isArray)) { n += 1; } });"
@@ -429,7 +435,7 @@ def test_live_play_follows_the_run_and_stops_on_ctrl_c(
             raise KeyboardInterrupt
         time.sleep(seconds)
 
-    monkeypatch.setattr(meshcat_player, "time", clock_with_sleep(sleep))
+    monkeypatch.setattr(player, "time", clock_with_sleep(sleep))
     assert opfric.viz.play(pelican, pelican_run, speed=4.0, hold=hold) is None
     assert urls and urls[0].startswith("http://127.0.0.1:")
     if Path("/proc/net/tcp").is_file():
@@ -445,7 +451,7 @@ def test_live_play_follows_the_run_and_stops_on_ctrl_c(
 def test_play_once_returns_and_stops_its_server(
     pelican, pelican_run, monkeypatch, capsys, record_servers
 ):
-    monkeypatch.setattr(meshcat_player, "time", clock_with_sleep(lambda seconds: None))
+    monkeypatch.setattr(player, "time", clock_with_sleep(lambda seconds: None))
     opfric.viz.play(pelican, pelican_run, speed=50.0, loop=False)
     assert "opfric: meshcat viewer at http://127.0.0.1:" in capsys.readouterr().out
     assert len(record_servers) == 1 and record_servers[0].returncode is not None
@@ -454,15 +460,153 @@ def test_play_once_returns_and_stops_its_server(
 def test_play_on_a_server_of_ones_own_leaves_it_running(pelican, pelican_run, monkeypatch):
     import meshcat
 
-    server, zmq_url = meshcat_player._start_server(meshcat)
+    own, zmq_url = server.start_server(meshcat)
     try:
-        monkeypatch.setattr(meshcat_player, "time", clock_with_sleep(lambda seconds: None))
+        monkeypatch.setattr(player, "time", clock_with_sleep(lambda seconds: None))
         opfric.viz.play(pelican, pelican_run, speed=50.0, loop=False, zmq_url=zmq_url)
         opfric.viz.play(pelican, pelican_run, speed=50.0, loop=False, zmq_url=zmq_url)
-        assert server.poll() is None  # not ours to stop
+        assert own.poll() is None  # not ours to stop
     finally:
-        meshcat_player._stop_server(server)
-    assert server.returncode is not None
+        server.stop_server(own)
+    assert own.returncode is not None
+
+
+def test_a_sigterm_handler_of_the_program_is_left_alone(pelican, pelican_run, monkeypatch):
+    """During a replay SIGTERM is opfric's only where the default action was in force;
+    afterwards the disposition is what it was."""
+    seen: list[object] = []
+
+    def sleep(seconds: float) -> None:
+        seen.append(signal.getsignal(signal.SIGTERM))
+
+    monkeypatch.setattr(player, "time", clock_with_sleep(sleep))
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    opfric.viz.play(pelican, pelican_run, speed=50.0, loop=False)
+    assert seen and all(callable(h) for h in seen)  # opfric's: it stops the server first
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+    def mine(signum, frame):  # pragma: no cover - never delivered
+        pass
+
+    seen.clear()
+    previous = signal.signal(signal.SIGTERM, mine)
+    try:
+        opfric.viz.play(pelican, pelican_run, speed=50.0, loop=False)
+        assert seen and all(h is mine for h in seen)
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stat(pid: int) -> list[str] | None:
+    """Fields of /proc/PID/stat after the command name (state first), or None if gone."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            fields = _stat(int(entry.name))
+            if fields is not None and int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _running(pid: int) -> bool:
+    """The process exists and has not exited (a zombie waiting to be reaped has)."""
+    fields = _stat(pid)
+    return fields is not None and fields[0] != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="reads Linux /proc")
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL], ids=["TERM", "KILL"])
+def test_opfric_play_stopped_by_a_signal_leaves_no_server(pelican_run, tmp_path, signum):
+    """`opfric play` in a subprocess: its meshcat server (its only child) listens on
+    127.0.0.1 only; after SIGTERM opfric has stopped and reaped it, then died by the
+    signal; after SIGKILL (no cleanup possible) the server exits by itself."""
+    path = pelican_run.save(tmp_path / "run.npz")
+    code = "import sys; from opfric.cli import main; sys.exit(main())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "play", str(path)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    servers: list[int] = []
+    try:
+        lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
+        line = lines.get(timeout=TIMEOUT)  # the first line: the viewer's URL
+        port = int(re.search(r"http://127\.0\.0\.1:(\d+)/", line).group(1))
+        servers = _children(proc.pid)
+        assert len(servers) == 1 and _running(servers[0])
+        assert _listening_addresses(port) == ["0100007F"]  # 127.0.0.1 only
+        proc.send_signal(signum)
+        assert proc.wait(timeout=TIMEOUT) == -signum  # ended by the signal, as by default
+        if signum == signal.SIGTERM:
+            assert _stat(servers[0]) is None  # stopped and reaped by opfric itself
+        deadline = time.monotonic() + TIMEOUT  # after SIGKILL: the server exits on its own
+        while (_running(servers[0]) or _listening_addresses(port)) and time.monotonic() < deadline:
+            time.sleep(0.05)  # (its threads close its sockets just after its leader exits)
+        assert not _running(servers[0]), "the meshcat server outlived `opfric play`"
+        assert _listening_addresses(port) == []
+        assert proc.stderr.read() == ""  # no traceback
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in servers:  # only if the test failed: never leave the server running
+            if _running(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def test_html_is_written_atomically_and_checked_first(
+    pelican, pelican_run, tmp_path, record_servers
+):
+    """A path that cannot be written is refused before any server starts; an existing
+    page is replaced whole, with no temporary file left beside it."""
+    with pytest.raises(OutputPathError, match=r"'/dev/full'.*not a regular file"):
+        opfric.viz.to_html(pelican, pelican_run, "/dev/full")
+    assert record_servers == []
+    out = tmp_path / "page.html"
+    out.write_text("the old page", encoding="utf-8")
+    assert opfric.viz.to_html(pelican, pelican_run, out, fps=5) == out
+    assert out.read_text(encoding="utf-8").lstrip().startswith("<!DOCTYPE html>")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["page.html"]
+
+
+def test_an_old_file_plays(pelican, pelican_run, tmp_path):
+    """A run saved in the layout of before ``task_settings`` (written here) loads and
+    becomes a page, its target where the new layout puts it."""
+    path = legacy(pelican_run).save(tmp_path / "old.npz")
+    old = opfric.Trajectory.load(path)
+    assert "task_settings" not in old.settings and old.settings["task"].startswith("Position")
+    page = opfric.viz.to_html(pelican, path, tmp_path / "old.html", fps=5).read_text()
+    assert "<title>opfric: pelican, PositionTask(axes=&#x27;xz&#x27;" in page
+    tip = np.array([0.0, -0.02, 0.0])
+    new_target = targets.targets(targets.run_task(pelican, pelican_run), pelican_run.y_desired, tip)
+    old_target = targets.targets(targets.run_task(pelican, old), old.y_desired, tip)
+    np.testing.assert_array_equal(old_target.position, new_target.position)
+
+
+def test_the_page_scripts_are_the_packaged_files():
+    from importlib import resources
+
+    from opfric.viz import assets
+
+    folder = resources.files("opfric.viz.assets")
+    for name in ("materials.js", "seek.js"):
+        source = folder.joinpath(name).read_text(encoding="utf-8").replace("__COMMANDS__", "7")
+        assert source.strip() in assets.script(name, COMMANDS="7")
+    seek = assets.script("seek.js", COMMANDS="7")
+    assert "var expected = 7," in seek and "__COMMANDS__" not in seek
+    assert seek.strip().startswith("<script>") and seek.strip().endswith("</script>")
 
 
 # --- errors -----------------------------------------------------------------------------------
@@ -538,24 +682,91 @@ def test_importing_opfric_does_not_import_meshcat():
 # --- the scene ------------------------------------------------------------------------------
 
 
-def test_target_of_a_position_task_on_xz(pelican_run):
-    tip_last = np.array([0.09, -0.02, 0.34])
-    target = meshcat_player._targets(pelican_run, tip_last)
-    assert target.rotation is None
-    np.testing.assert_allclose(target.position[-1], [0.1, -0.02, 0.35])  # x, z from y_d
-
-
-def test_target_of_a_pose_task(ur5_run):
+def tip_pose(robot, q):
+    """World rotation (3, 3) and position (3,) [m] of ``robot.tip`` at ``q``, from Pinocchio."""
     import pinocchio as pin
 
-    target = meshcat_player._targets(ur5_run, np.zeros(3))
-    y_d = ur5_run.y_desired[-1]
-    np.testing.assert_allclose(target.position[-1], y_d[:3])
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    placement = data.oMf[robot.frame_id(robot.tip)]
+    return np.array(placement.rotation), np.array(placement.translation)
+
+
+def legacy(run: opfric.Trajectory) -> opfric.Trajectory:
+    """``run`` as opfric saved it before ``task_settings``: ``repr(task)`` (and
+    ``orientation_reference``) the only description of its task."""
+    old = {k: v for k, v in run.settings.items() if k != "task_settings"}
+    return dataclasses.replace(run, settings=old)
+
+
+@pytest.fixture(scope="module")
+def ur5_rotvec_run(ur5):
+    """A short ur5 move with a rotation-vector PoseTask whose reference is near the goal."""
+    import pinocchio as pin
+
+    _, _, _, goal = ur5_case(ur5)
+    reference = tip_pose(ur5, goal)[0] @ pin.exp3(np.array([0.1, -0.2, 0.3]))
+    task = opfric.PoseTask(ur5, orientation="rotvec", reference=reference)
+    ctrl, friction, q0, _ = ur5_case(ur5, task)
+    return opfric.simulate(ur5, ctrl, friction=friction, q0=q0, duration=0.05)
+
+
+def test_a_run_records_its_task_as_data(pelican_run, ur5_rotvec_run):
+    assert pelican_run.settings["task_settings"] == {
+        "kind": "position",
+        "axes": "xz",
+        "frame": pelican_run.settings["tip"],
+        "max_condition": 1e4,
+    }
+    recorded = ur5_rotvec_run.settings["task_settings"]
+    assert recorded["kind"] == "pose" and recorded["orientation"] == "rotvec"
+    reference = ur5_rotvec_run.settings["orientation_reference"]
+    np.testing.assert_array_equal(recorded["reference"], reference)
+
+
+def test_target_of_a_position_task_on_xz(pelican, pelican_run):
+    tip_last = np.array([0.09, -0.02, 0.34])
+    for run in (pelican_run, legacy(pelican_run)):
+        task = targets.run_task(pelican, run)
+        assert isinstance(task, opfric.PositionTask) and task.axes == "xz"
+        target = targets.targets(task, run.y_desired, tip_last)
+        assert target.rotation is None
+        np.testing.assert_allclose(target.position[-1], [0.1, -0.02, 0.35])  # x, z from y_d
+
+
+@pytest.mark.parametrize("layout", ["task_settings", "legacy file"])
+@pytest.mark.parametrize("orientation", ["rpy", "rotvec"])
+def test_pose_target_is_the_goal_pose_of_the_tip(
+    ur5, ur5_run, ur5_rotvec_run, orientation, layout, tmp_path
+):
+    """The target drawn at the last sample is the tip's world pose at the goal
+    configuration (forward kinematics), whichever layout the file has."""
+    run = ur5_run if orientation == "rpy" else ur5_rotvec_run
+    if layout == "legacy file":
+        path = legacy(run).save(tmp_path / "old.npz")
+        run = opfric.Trajectory.load(path)
+        assert "task_settings" not in run.settings
+    task = targets.run_task(ur5, run)
+    assert isinstance(task, opfric.PoseTask) and task.orientation == orientation
+    target = targets.targets(task, run.y_desired, np.zeros(3))
+    _, _, _, goal = ur5_case(ur5)
+    rotation, position = tip_pose(ur5, goal)
+    np.testing.assert_allclose(target.position[-1], position, atol=1e-9)
     assert target.rotation is not None
-    np.testing.assert_allclose(target.rotation[-1], pin.rpy.rpyToMatrix(*y_d[3:]))
+    np.testing.assert_allclose(target.rotation[-1], rotation, atol=1e-9)
 
 
-def test_target_of_a_rotation_vector_task(ur5_run):
+def test_the_player_reads_the_task_data_not_its_repr(ur5, ur5_rotvec_run):
+    """With ``task_settings`` present, ``repr(task)`` is only a label: a changed repr
+    (here, one that names another task) cannot change the target."""
+    settings = {**ur5_rotvec_run.settings, "task": "PoseTask(orientation='rpy', frame='x')"}
+    run = dataclasses.replace(ur5_rotvec_run, settings=settings)
+    task = targets.run_task(ur5, run)
+    assert isinstance(task, opfric.PoseTask) and task.orientation == "rotvec"
+    np.testing.assert_allclose(task.reference, ur5_rotvec_run.settings["orientation_reference"])
+
+
+def test_target_of_a_hand_made_rotation_vector_run_in_the_old_layout(ur5, ur5_run):
     import pinocchio as pin
 
     reference = pin.rpy.rpyToMatrix(0.3, -0.2, 1.0)
@@ -568,27 +779,57 @@ def test_target_of_a_rotation_vector_task(ur5_run):
             "orientation_reference": reference.tolist(),
         },
     )
-    target = meshcat_player._targets(run, np.zeros(3))
+    target = targets.targets(targets.run_task(ur5, run), run.y_desired, np.zeros(3))
     assert target.rotation is not None
     np.testing.assert_allclose(target.rotation[-1], reference @ pin.exp3(theta), atol=1e-12)
+    np.testing.assert_allclose(target.position[-1], [0.1, 0.2, 0.3])
+
+
+def test_a_run_without_a_task_description(ur5, pelican, ur5_run):
+    """No description (a Trajectory made by hand): the task its outputs suggest, if the
+    robot can have it; an unknown task class: no task (the target stays at the tip)."""
+    bare = dataclasses.replace(ur5_run, settings={})
+    task = targets.run_task(ur5, bare)
+    assert isinstance(task, opfric.PoseTask) and task.orientation == "rpy"
+    two = dataclasses.replace(bare, y_desired=ur5_run.y_desired[:, :2])
+    assert targets.run_task(ur5, two) is None  # no 2-output task on a 6-joint arm
+    foreign = dataclasses.replace(ur5_run, settings={"task": "MyTask(gain=2)"})
+    assert targets.run_task(ur5, foreign) is None
+    tip_last = np.array([0.1, 0.2, 0.3])
+    target = targets.targets(None, ur5_run.y_desired, tip_last)
+    assert target.rotation is None
+    np.testing.assert_array_equal(target.position, np.tile(tip_last, (len(ur5_run), 1)))
+
+
+def test_a_recorded_task_that_does_not_fit_is_refused_before_a_server_starts(
+    pelican, ur5, ur5_run, tmp_path, record_servers
+):
+    with pytest.raises(FrameNotFoundError, match="'tool0' not in the model"):
+        targets.run_task(pelican, ur5_run)  # the ur5's pose task on the Pelican
+    bad = dataclasses.replace(
+        ur5_run, settings={**ur5_run.settings, "task_settings": {"kind": "joint"}}
+    )
+    with pytest.raises(ChoiceError, match=r"unknown task kind 'joint'.*'pose', 'position'"):
+        opfric.viz.to_html(ur5, bad, tmp_path / "x.html")
+    assert not (tmp_path / "x.html").exists() and record_servers == []
 
 
 def test_camera_faces_the_plane_of_a_planar_arm():
     rng = np.random.default_rng(3)
     points = np.column_stack([rng.uniform(-0.5, 0.5, 50), np.zeros(50), rng.uniform(-0.5, 0.5, 50)])
-    position, look_at = meshcat_player._camera(points, points, None, None)
+    position, look_at = scene.camera(points, points, None, None)
     view = (position - look_at) / np.linalg.norm(position - look_at)
     assert view[1] < -0.9  # from -y, facing the x-z plane (x to the right, z up)
     assert view[2] > 0.1  # slightly from above
     radius = np.linalg.norm(np.vstack([points, [0, 0, 0]]) - look_at, axis=1).max()
     assert np.linalg.norm(position - look_at) > radius / np.sin(np.radians(37.5))
-    given, _ = meshcat_player._camera(points, points, [1.0, 2.0, 3.0], [0.0, 0.0, 0.5])
+    given, _ = scene.camera(points, points, [1.0, 2.0, 3.0], [0.0, 0.0, 0.5])
     np.testing.assert_array_equal(given, [1.0, 2.0, 3.0])
 
 
 def test_frames_are_subsampled_to_fps():
     t = np.arange(0.0, 2.0005, 1e-3)
-    frames = meshcat_player._frame_indices(t, 30.0)
+    frames = player._frame_indices(t, 30.0)
     assert frames[0] == 0 and frames[-1] == len(t) - 1
     np.testing.assert_allclose(np.diff(t[frames])[:-1], 1 / 30, atol=1e-3)
     assert len(frames) == 61
@@ -597,7 +838,7 @@ def test_frames_are_subsampled_to_fps():
 def test_camera_sees_a_spatial_arm_from_the_side_its_tip_moves_to():
     tip = np.column_stack([np.full(20, 0.5), np.linspace(0.0, 0.3, 20), np.full(20, 0.3)])
     joints = np.array([[0.0, 0.0, 0.1], [0.1, 0.1, 0.5], [0.3, 0.2, 0.6]])
-    position, look_at = meshcat_player._camera(tip, np.vstack([tip, joints]), None, None)
+    position, look_at = scene.camera(tip, np.vstack([tip, joints]), None, None)
     view = (position - look_at) / np.linalg.norm(position - look_at)
     assert view[1] > 0.5  # on the +y side, where the tip goes: the target is in front
     assert view[2] > 0.3  # from above

@@ -11,11 +11,11 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .meshcat_player import play, to_html
+    from .player import play, to_html
 
 __all__ = ["play", "to_html"]
 
-_LAZY = {"play": "meshcat_player", "to_html": "meshcat_player"}
+_LAZY = {"play": "player", "to_html": "player"}
 
 
 def __getattr__(name: str) -> Any:
