@@ -42,10 +42,12 @@ from opfric.exceptions import (
     FrameNotFoundError,
     GainError,
     MissingDependencyError,
+    NonFiniteError,
     OpfricError,
     OutputPathError,
     ShapeError,
     TrajectoryFileError,
+    WrongTypeError,
 )
 from opfric.viz import player, scene, server, targets
 
@@ -649,6 +651,36 @@ def test_a_run_of_another_robot_is_refused(pelican, ur5_run, tmp_path):
 def test_bad_playback_options(pelican, pelican_run, option, value):
     with pytest.raises(GainError, match=option):
         opfric.viz.play(pelican, pelican_run, **{option: value})
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "error", "match"),
+    [
+        ("camera_position", [1.0, 2.0], ShapeError, r"camera_position has shape \(2,\)"),
+        ("camera_target", [0.0, float("nan"), 0.0], NonFiniteError, r"camera_target must be"),
+        ("zmq_url", 6000, WrongTypeError, r"zmq_url must be a ZeroMQ URL"),
+    ],
+)
+def test_bad_options_are_refused_before_a_server_starts(
+    pelican, pelican_run, record_servers, option, value, error, match
+):
+    with pytest.raises(error, match=match):
+        opfric.viz.play(pelican, pelican_run, **{option: value})
+    assert record_servers == []
+
+
+def test_a_zero_hold_is_accepted(pelican, pelican_run, monkeypatch):
+    """``hold=0``: the replay starts again at once (the second pass is cut by Ctrl-C)."""
+    sleeps: list[float] = []
+
+    def sleep(seconds: float) -> None:
+        sleeps.append(seconds)
+        if seconds == 0.0 and len(sleeps) > 1:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(player, "time", clock_with_sleep(sleep))
+    opfric.viz.play(pelican, pelican_run, speed=50.0, hold=0)
+    assert 0.0 in sleeps
 
 
 def test_missing_meshcat_says_how_to_install(pelican, pelican_run, tmp_path, monkeypatch):
