@@ -150,6 +150,23 @@ class RedundantRobotError(OpfricError):
         )
 
 
+class JointLimitError(InvalidInputError):
+    """A configuration puts a joint outside its position limits."""
+
+    def __init__(self, name: str, joint: str, value: float, lower: float, upper: float) -> None:
+        self.name = name
+        self.joint = joint
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        side = f"{lower - value:.3g} below" if value < lower else f"{value - upper:.3g} above"
+        super().__init__(
+            f"{name} puts joint {joint!r} at {value:.10g}, {side} its limits "
+            f"[{lower:.10g}, {upper:.10g}] (from the robot description): give a value "
+            "inside them"
+        )
+
+
 # --- kinematics -------------------------------------------------------------------------
 
 
@@ -210,10 +227,16 @@ class InverseKinematicsError(OpfricError):
 
 
 class SimulationError(OpfricError):
-    """A simulation stopped early. ``trajectory`` holds everything computed until then."""
+    """A simulation stopped early. ``trajectory`` holds everything computed until then.
+
+    ``save_error`` is the :class:`OutputPathError` of a save to ``out`` that failed after
+    the run stopped (``None`` when the save worked or none was asked for): the run's own
+    error stays the one raised, and the failed save is reported beside it.
+    """
 
     def __init__(self, message: str, trajectory: Any = None) -> None:
         self.trajectory = trajectory
+        self.save_error: OutputPathError | None = None
         super().__init__(message)
 
 
@@ -256,6 +279,22 @@ class TrajectoryFileError(OpfricError):
 class OpfricWarning(UserWarning):
     """Base class of every warning opfric issues (a margin past its limit, a saturated
     run, ...): filter them all with ``warnings.filterwarnings("ignore", category=...)``."""
+
+
+class SaturationWarning(OpfricWarning):
+    """A run clipped its torque to the effort limits on more than a set share of its
+    samples: the loop it simulated is not the loop its controller was designed for."""
+
+
+class SaveWarning(OpfricWarning):
+    """A finished run could not be saved where asked; the run itself is returned.
+
+    ``error`` is the :class:`OutputPathError` that the save raised.
+    """
+
+    def __init__(self, message: str, error: OutputPathError) -> None:
+        self.error = error
+        super().__init__(message)
 
 
 # --- optional dependencies --------------------------------------------------------------

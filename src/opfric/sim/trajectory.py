@@ -1,21 +1,48 @@
-"""A simulated run: samples, metrics, and a lossless ``.npz`` file format."""
+"""A simulated run: samples, metrics, and a lossless ``.npz`` file format.
+
+A :class:`Trajectory` checks its arrays when it is built (shapes consistent with ``t``,
+numbers where numbers belong, finite where a run cannot produce anything else), so that
+a file read by :meth:`Trajectory.load` and a run built by hand are held to the same
+rules. Files are written atomically (a temporary name beside the target, then renamed:
+:mod:`opfric._files`), and read defensively: sizes come from the zip directory and the
+arrays' headers before anything is inflated.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import zipfile
+import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._files import atomic_path
 from .._validation import FloatArray
-from ..exceptions import TrajectoryFileError
+from ..exceptions import (
+    InvalidInputError,
+    NonFiniteError,
+    ShapeError,
+    TrajectoryFileError,
+    WrongTypeError,
+)
+from ._checks import positive_number
 
 FORMAT = "opfric.trajectory"
 FORMAT_VERSION = 1
+#: the largest a trajectory file may inflate to by default [bytes] (1 GiB: about 25
+#: hours of a 2-joint arm sampled at 1 kHz); ``Trajectory.load(..., max_bytes=...)``
+#: raises it for a file you trust
+MAX_FILE_BYTES = 1 << 30
 _ARRAYS = ("t", "q", "v", "tau", "y", "y_desired", "z", "z_hat", "saturated")
+#: arrays that a run cannot fill with anything but finite numbers
+_ALWAYS_FINITE = ("t", "q", "v", "y", "y_desired")
+#: arrays whose last row may hold the non-finite value that stopped a run
+_FINITE_UNLESS_STOPPED = ("tau", "z", "z_hat")
 
 
 @dataclass(frozen=True)
@@ -28,9 +55,13 @@ class Metrics:
         rel_err: |y_d - y_ss| / |y_d| per component (a fraction; inf where y_d = 0).
         ripple: peak-to-peak output over the window, per component.
         settling_time: first time after which |y_d - y| stays below ``band`` [s]
-            (``nan`` if it never settles).
+            (``nan`` if the last sample is outside the band).
         peak_torque: largest |tau| per joint [N m].
         saturated_fraction: fraction of samples with any joint torque clipped.
+        settled: the run ended inside the band and stayed there for the whole trailing
+            window: every sample of the last ``window`` seconds (of the whole run if it
+            is shorter) has |y_d - y| < ``band``, so a run that only reaches the band
+            near its end has not settled.
     """
 
     final_error: float
@@ -40,15 +71,35 @@ class Metrics:
     settling_time: float
     peak_torque: FloatArray
     saturated_fraction: float
+    settled: bool
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (lists and floats), for JSON."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(self).items()}
 
 
+def _numbers(name: str, value: Any, ndim: int) -> FloatArray:
+    """``value`` as a float array of ``ndim`` dimensions (real numbers only)."""
+    try:
+        arr = np.asarray(value)
+    except ValueError as exc:  # ragged nested lists
+        raise ShapeError(name, (), f"a {ndim}-D array of numbers ({exc})") from None
+    if arr.dtype.kind not in "biuf" or (arr.dtype.kind == "b" and name != "saturated"):
+        raise WrongTypeError(name, value, f"{ndim}-D array of real numbers")
+    if arr.ndim != ndim:
+        raise ShapeError(name, arr.shape, "(N,)" if ndim == 1 else "(N, columns)")
+    return np.asarray(arr, dtype=float)
+
+
 @dataclass
 class Trajectory:
     """The samples of a closed-loop run, one row per control sample.
+
+    The constructor checks what it is given: every array has ``len(t)`` rows; ``t``
+    increases; ``tau`` and ``saturated`` have one column per entry of ``v``, ``y_desired``
+    as many as ``y``, and ``q`` at least as many as ``v``; ``t``, ``q``, ``v``, ``y`` and
+    ``y_desired`` are finite, and ``tau``, ``z``, ``z_hat`` too except in the last sample
+    of a run that did not complete (which keeps the value that stopped it).
 
     Attributes:
         t: sample times [s], shape (N,).
@@ -62,6 +113,10 @@ class Trajectory:
         saturated: where torques were clipped, shape (N, nv), bool.
         settings: the run's settings (robot, controller, friction, sensor, ...), plain data.
         status: ``"complete"`` or why the run stopped early.
+
+    Raises:
+        InvalidInputError: an array of the wrong kind, shape or value (the message names
+            it), settings that are not a mapping, a status that is not a string.
     """
 
     t: FloatArray
@@ -75,6 +130,53 @@ class Trajectory:
     saturated: np.ndarray
     settings: dict[str, Any] = field(default_factory=dict)
     status: str = "complete"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, str):
+            raise WrongTypeError("status", self.status, "str ('complete' or why the run stopped)")
+        if not isinstance(self.settings, Mapping):
+            raise WrongTypeError("settings", self.settings, "dict of plain data")
+        self.settings = dict(self.settings)
+        self.t = _numbers("t", self.t, 1)
+        n = self.t.shape[0]
+        for name in _ARRAYS[1:]:
+            arr = _numbers(name, getattr(self, name), 2)
+            if arr.shape[0] != n:
+                raise ShapeError(name, arr.shape, f"({n}, columns): one row per entry of t")
+            setattr(self, name, arr)
+        nv, dim = self.v.shape[1], self.y.shape[1]
+        for name, like, columns in (
+            ("tau", "v", nv),
+            ("saturated", "v", nv),
+            ("y_desired", "y", dim),
+        ):
+            shape = getattr(self, name).shape
+            if shape[1] != columns:
+                raise ShapeError(name, shape, f"({n}, {columns}), as many columns as {like}")
+        if self.q.shape[1] < nv:
+            raise ShapeError("q", self.q.shape, f"({n}, nq) with nq >= nv = {nv}")
+        for name in _ALWAYS_FINITE:
+            _finite(name, getattr(self, name), rows=n)
+        rows = n if self.status == "complete" else n - 1
+        for name in _FINITE_UNLESS_STOPPED:
+            _finite(name, getattr(self, name), rows=rows)
+        if n > 1 and not np.all(np.diff(self.t) > 0):
+            k = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
+            raise InvalidInputError(
+                f"t must increase: t[{k}] = {float(self.t[k])!r} >= "
+                f"t[{k + 1}] = {float(self.t[k + 1])!r}"
+            )
+        if not np.all((self.saturated == 0) | (self.saturated == 1)):
+            raise InvalidInputError("saturated must hold booleans (or 0 and 1)")
+        self.saturated = self.saturated.astype(bool)
+        angular = self.settings.get("angular", [])
+        if not isinstance(angular, list | tuple) or not all(
+            isinstance(i, int) and not isinstance(i, bool) and 0 <= i < dim for i in angular
+        ):
+            raise InvalidInputError(
+                f"settings['angular'] must list output indices in 0..{dim - 1} "
+                f"(the angular components of y); got {angular!r}"
+            )
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -95,10 +197,21 @@ class Trajectory:
         return e
 
     def metrics(self, *, window: float = 1.0, band: float = 1e-3) -> Metrics:
-        """Summary numbers over the trailing ``window`` [s] (see :class:`Metrics`)."""
+        """Summary numbers over the trailing ``window`` [s] (see :class:`Metrics`).
+
+        Args:
+            window: the trailing time span [s] of the steady-state numbers, > 0.
+            band: the error norm [m, rad] under which the run counts as on target, > 0.
+
+        Raises:
+            GainError: ``window`` or ``band`` is not a positive, finite number.
+        """
+        window = positive_number("window", window)
+        band = positive_number("band", band)
         if len(self) == 0:
             nan = np.full(self.y.shape[1], np.nan)
-            return Metrics(np.nan, nan, nan, nan, np.nan, np.full(self.tau.shape[1], np.nan), 0.0)
+            peak = np.full(self.tau.shape[1], np.nan)
+            return Metrics(np.nan, nan, nan, nan, np.nan, peak, 0.0, False)
         tail = self.t >= self.t[-1] - window
         y_tail = self.y[tail]
         y_ss = y_tail.mean(axis=0)
@@ -113,39 +226,63 @@ class Trajectory:
             settling = float("nan")
         else:
             settling = float(self.t[outside[-1] + 1])
+        span = min(window, self.duration)  # a run shorter than the window: all of it
+        settled = bool(np.isfinite(settling) and settling <= self.t[-1] - span + 1e-12)
+        peak = np.abs(self.tau).max(axis=0)
         return Metrics(
             final_error=float(err_norm[-1]),
             y_ss=y_ss,
             rel_err=rel,
             ripple=y_tail.max(axis=0) - y_tail.min(axis=0),
             settling_time=settling,
-            peak_torque=np.abs(self.tau).max(axis=0),
+            peak_torque=peak,
             saturated_fraction=float(self.saturated.any(axis=1).mean()),
+            settled=settled,
         )
 
     # --- files --------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``path`` (``.npz``), arrays and settings together; returns the path."""
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
+        """Write to ``path`` (``.npz``), arrays and settings together; returns the path.
+
+        The file is written under a temporary name beside ``path`` and renamed onto it,
+        so ``path`` is either its old content or this complete trajectory, whatever
+        happens during the write (a full disk, a Ctrl-C).
+
+        Raises:
+            InvalidInputError: the settings are not plain data (JSON).
+            OutputPathError: ``path`` cannot be written (the message says why).
+        """
         meta = {
             "format": FORMAT,
             "version": FORMAT_VERSION,
             "settings": self.settings,
             "status": self.status,
         }
+        try:
+            text = json.dumps(meta, allow_nan=True)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"the trajectory's settings must be plain data (JSON) to be saved: {exc}"
+            ) from None
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        with p.open("wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
-        return p
+        with atomic_path(path, what="trajectory") as tmp, tmp.open("wb") as f:
+            np.savez_compressed(f, meta=np.array(text), **arrays)
+        return Path(path)
 
     @classmethod
-    def load(cls, path: str | Path) -> Trajectory:
+    def load(cls, path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> Trajectory:
         """Read a file written by :meth:`save`.
 
+        Args:
+            path: the ``.npz`` file.
+            max_bytes: the most the file's arrays may inflate to [bytes] (default
+                :data:`MAX_FILE_BYTES`, 1 GiB); the sizes are read from the zip directory
+                and the array headers before anything is inflated.
+
         Raises:
-            TrajectoryFileError: missing, corrupt, or not an opfric trajectory.
+            TrajectoryFileError: missing, corrupt, too large, or not an opfric trajectory;
+                the message names the path and the defect.
         """
         p = Path(path)
         if not p.is_file():
@@ -153,34 +290,109 @@ class Trajectory:
         if not zipfile.is_zipfile(p):
             raise TrajectoryFileError(str(p), "not an .npz file (corrupt, or another format)")
         try:
+            _check_sizes(p, max_bytes)
             with np.load(p, allow_pickle=False) as npz:
                 files = set(npz.files)
                 if "meta" not in files:
                     raise TrajectoryFileError(
                         str(p), f"not an opfric trajectory (arrays: {sorted(files)})"
                     )
-                meta = json.loads(str(npz["meta"]))
-                if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-                    raise TrajectoryFileError(str(p), "not an opfric trajectory (wrong format tag)")
-                if meta.get("version") != FORMAT_VERSION:
-                    raise TrajectoryFileError(
-                        str(p),
-                        f"format version {meta.get('version')}; this opfric reads {FORMAT_VERSION}",
-                    )
+                meta = _meta(p, npz["meta"])
                 missing = [a for a in _ARRAYS if a not in files]
                 if missing:
                     raise TrajectoryFileError(str(p), f"missing arrays {missing}")
                 arrays = {a: np.array(npz[a]) for a in _ARRAYS}
         except TrajectoryFileError:
             raise
-        except (OSError, ValueError, zipfile.BadZipFile, json.JSONDecodeError, EOFError) as exc:
+        except (
+            OSError,
+            ValueError,
+            KeyError,
+            EOFError,
+            zipfile.BadZipFile,
+            zlib.error,
+            NotImplementedError,  # a compression method zipfile does not know
+        ) as exc:
             raise TrajectoryFileError(
                 str(p), f"corrupt file ({type(exc).__name__}: {exc})"
             ) from None
-        n = arrays["t"].shape[0]
-        bad = [a for a in _ARRAYS if arrays[a].shape[:1] != (n,)]
-        if bad:
-            raise TrajectoryFileError(str(p), f"arrays {bad} do not have {n} rows like t")
-        return cls(
-            **arrays, settings=dict(meta.get("settings", {})), status=str(meta.get("status"))
+        try:
+            return cls(**arrays, settings=meta["settings"], status=meta["status"])
+        except InvalidInputError as exc:
+            raise TrajectoryFileError(str(p), f"inconsistent contents: {exc}") from None
+
+
+def _finite(name: str, arr: FloatArray, *, rows: int) -> None:
+    head = arr[: max(rows, 0)]
+    if not np.all(np.isfinite(head)):
+        k = int(np.flatnonzero(~np.isfinite(head).all(axis=tuple(range(1, head.ndim))))[0])
+        raise NonFiniteError(f"{name}[{k}]", arr[k].tolist())
+
+
+def _check_sizes(path: Path, max_bytes: int) -> None:
+    """Refuse a file whose members inflate past ``max_bytes``, or whose arrays declare
+    more data than their members hold, before any array is read."""
+    with zipfile.ZipFile(path) as zf:
+        infos = zf.infolist()
+        total = sum(info.file_size for info in infos)
+        if total > max_bytes:
+            raise TrajectoryFileError(
+                str(path),
+                f"its arrays inflate to {total:,} bytes, past the limit of {max_bytes:,} "
+                "(pass Trajectory.load(..., max_bytes=...) to read a file you trust)",
+            )
+        for info in infos:
+            with zf.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+                else:
+                    raise TrajectoryFileError(
+                        str(path), f"array {info.filename!r} has .npy format {version}"
+                    )
+            if dtype.hasobject:
+                raise TrajectoryFileError(str(path), f"array {info.filename!r} holds objects")
+            declared = math.prod(shape) * dtype.itemsize
+            if declared > info.file_size:
+                raise TrajectoryFileError(
+                    str(path),
+                    f"corrupt file: array {info.filename!r} declares shape {shape} "
+                    f"({declared:,} bytes) but holds {info.file_size:,} bytes",
+                )
+
+
+def _meta(path: Path, raw: np.ndarray) -> dict[str, Any]:
+    """The file's ``meta`` entry, checked: format tag, version, settings, status."""
+    if raw.ndim != 0 or raw.dtype.kind != "U":
+        raise TrajectoryFileError(str(path), "its 'meta' entry is not a JSON string")
+    meta = json.loads(str(raw))
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise TrajectoryFileError(str(path), "not an opfric trajectory (wrong format tag)")
+    version = meta.get("version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise TrajectoryFileError(
+            str(path),
+            f"its format version is {version!r} ({type(version).__name__}), not a whole "
+            f"number: opfric writes the number {FORMAT_VERSION} (the file was edited, or "
+            "written by another program)",
         )
+    if version != FORMAT_VERSION:
+        newer = "a newer opfric" if version > FORMAT_VERSION else "an older opfric"
+        raise TrajectoryFileError(
+            str(path),
+            f"format version {version}, written by {newer}; this opfric reads version "
+            f"{FORMAT_VERSION} only",
+        )
+    settings = meta.get("settings", {})
+    if not isinstance(settings, dict):
+        raise TrajectoryFileError(
+            str(path), f"its settings are a {type(settings).__name__}, not a JSON object"
+        )
+    status = meta.get("status", "complete")
+    if not isinstance(status, str):
+        raise TrajectoryFileError(
+            str(path), f"its status is a {type(status).__name__}, not a string"
+        )
+    return {"settings": settings, "status": status}
