@@ -26,19 +26,25 @@ With numba installed, the vector arithmetic between the ABA calls runs compiled
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, positive_scalar
+from .._files import check_output_path
+from .._validation import FloatArray, as_vector
+from .._warnings import warn
 from ..control.base import TaskSpaceController
 from ..control.controller import BACKENDS
 from ..exceptions import (
     ChoiceError,
     DivergenceError,
     InvalidInputError,
+    OutputPathError,
+    SaturationWarning,
+    SaveWarning,
     ShapeError,
     SimulationError,
     SimulationInterruptedError,
@@ -48,10 +54,15 @@ from ..exceptions import (
 from ..friction.base import FrictionModel
 from ..robot import Robot
 from ..tasks.base import Task
+from ._checks import flag, instance, positive_number, substep_count, within_joint_limits
 from .sensors import IdealSensor, Sensor
 from .trajectory import Trajectory
 
 INTEGRATORS = ("splitting", "radau")
+#: a run clipping its torque on more than this fraction of its samples is warned about
+SATURATION_WARNING = 0.05
+#: the most memory :func:`simulate` gives to a run's rows [bytes] (4 GiB)
+MAX_RUN_BYTES = 4 << 30
 
 
 class Plant:
@@ -217,6 +228,49 @@ def _plant_backend(backend: str, known: bool, friction: FrictionModel) -> str:
     return "numpy"
 
 
+def _check_start(
+    robot: Robot,
+    controller: TaskSpaceController,
+    friction: FrictionModel,
+    q0: ArrayLike,
+    v0: ArrayLike | None,
+    z0: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The initial state ``(q, v, z)`` checked against the robot and the friction model,
+    and the controller's target."""
+    if controller.robot is not robot and controller.robot.model.nv != robot.nv:
+        raise ShapeError("controller", (controller.robot.nv,), f"a controller for nv = {robot.nv}")
+    y_desired = controller.y_desired
+    if y_desired is None:
+        raise InvalidInputError("the controller has no target: call controller.set_target(y_d)")
+    q = robot.check_q(q0, "q0")
+    within_joint_limits(robot, q, "q0")
+    v = np.zeros(robot.nv) if v0 is None else robot.check_v(v0, "v0")
+    z = friction.initial_state() if z0 is None else as_vector("z0", z0, friction.state_dim)
+    return q, v, z.copy(), y_desired
+
+
+def _saturation_warning(traj: Trajectory, robot: Robot) -> SaturationWarning | None:
+    """The warning for a run clipped on more than :data:`SATURATION_WARNING` of its samples."""
+    if not len(traj):
+        return None
+    fraction = float(traj.saturated.any(axis=1).mean())
+    if fraction <= SATURATION_WARNING:
+        return None
+    per_joint = traj.saturated.mean(axis=0)
+    joints = ", ".join(
+        f"{name!r} {100 * share:.1f} %"
+        for name, share in zip(robot.joint_names, per_joint, strict=True)
+        if share > 0
+    )
+    return SaturationWarning(
+        f"the torque was clipped to the effort limits on {100 * fraction:.1f} % of the "
+        f"samples (more than {100 * SATURATION_WARNING:g} %; by joint: {joints}): the run "
+        "shows the limits more than the control law; lower the gains or the distance to "
+        "the target"
+    )
+
+
 def simulate(
     robot: Robot,
     controller: TaskSpaceController,
@@ -242,16 +296,24 @@ def simulate(
     ``torque_limit`` is on, and held until the next sample while the plant (the rigid arm
     with ``friction``) is integrated (see the module docstring).
 
+    Every argument is checked before the run starts, ``out`` included (its folder must
+    be writable), so a run is never computed only to find it cannot be saved. The file
+    is written atomically (a temporary name, then renamed): ``out`` holds either its old
+    content or the whole run. A run that clips its torque on more than
+    :data:`SATURATION_WARNING` of its samples issues a
+    :class:`~opfric.exceptions.SaturationWarning`.
+
     Args:
         robot: the plant's rigid-body model.
         controller: a controller built on a task of ``robot``, target set.
         friction: the plant's friction model (the truth).
-        q0: initial configuration, shape (nq,).
+        q0: initial configuration, shape (nq,), inside the joint limits.
+        duration: simulated time [s].
         v0: initial joint velocity (default rest), shape (nv,).
         z0: initial friction state of the plant (default zero), shape (state_dim,).
-        duration: simulated time [s].
         sensor: :class:`IdealSensor` (default) or :class:`EncoderSensor`.
-        substeps: plant steps per control period.
+        substeps: plant steps per control period, a whole number from 1 to
+            :data:`~opfric.sim._checks.MAX_SUBSTEPS`.
         integrator: ``"splitting"`` or the slow reference ``"radau"`` (see :class:`Plant`).
         backend: the plant's arithmetic, ``"auto"``, ``"numba"`` or ``"numpy"``.
         torque_limit: clip torques to the robot's effort limits.
@@ -259,26 +321,51 @@ def simulate(
         check_singularity: stop at a kinematic singularity of the task.
         out: if given, the trajectory is saved there (also when the run fails).
 
+    Returns:
+        The run. If saving it to ``out`` failed at the end, a
+        :class:`~opfric.exceptions.SaveWarning` says why and the run is returned all the
+        same.
+
     Raises:
+        InvalidInputError: a bad argument (the message names it and what would work);
+            ``OutputPathError`` when ``out`` cannot be written.
         SimulationError: the run stopped early (divergence, singularity, interruption);
             ``error.trajectory`` holds every sample computed until then, also saved to
-            ``out`` if given.
+            ``out`` if given; if that save failed, ``error.save_error`` says why (the
+            run's own error is still the one raised).
     """
-    duration = positive_scalar("duration", duration)
-    if controller.robot is not robot and controller.robot.model.nv != robot.nv:
-        raise ShapeError("controller", (controller.robot.nv,), f"a controller for nv = {robot.nv}")
-    if controller.y_desired is None:
-        raise InvalidInputError("the controller has no target: call controller.set_target(y_d)")
+    instance("robot", robot, Robot, "Robot (from opfric.load_robot)")
+    instance(
+        "controller",
+        controller,
+        TaskSpaceController,
+        "controller (ResolvedAccelerationController or TransposeJacobianController)",
+    )
+    instance("friction", friction, FrictionModel, "FrictionModel (e.g. DahlFriction(...))")
+    sensor = IdealSensor() if sensor is None else sensor
+    instance("sensor", sensor, Sensor, "Sensor (IdealSensor() or EncoderSensor(...))")
+    duration = positive_number("duration", duration)
+    substeps = substep_count(substeps)
+    max_speed = positive_number("max_speed", max_speed)
+    torque_limit = flag("torque_limit", torque_limit)
+    check_singularity = flag("check_singularity", check_singularity)
+    if out is not None:
+        instance("out", out, (str, os.PathLike), "file path (str or pathlib.Path)")
+        check_output_path(out, what="trajectory")
+    q, v, z, y_desired = _check_start(robot, controller, friction, q0, v0, z0)
     plant = Plant(robot, friction, substeps=substeps, integrator=integrator, backend=backend)
-    sensor = sensor if sensor is not None else IdealSensor()
-    q = robot.check_q(q0, "q0")
-    v = np.zeros(robot.nv) if v0 is None else robot.check_v(v0, "v0")
-    z = friction.initial_state() if z0 is None else np.array(z0, dtype=float)
-    if z.shape != (friction.state_dim,):
-        raise ShapeError("z0", z.shape, f"({friction.state_dim},)")
     dt = controller.dt
     n_samples = math.floor(duration / dt + 1e-9) + 1
     task = controller.task
+    columns = 1 + robot.nq + 2 * robot.nv + 2 * task.dim + friction.state_dim
+    columns += controller.compensation.state_dim
+    size = n_samples * (8 * columns + robot.nv)  # [bytes] of the rows below
+    if size > MAX_RUN_BYTES:
+        raise InvalidInputError(
+            f"duration = {duration:g} s at dt = {dt:g} s is {n_samples:,} samples, "
+            f"{size / 2**30:.1f} GiB of rows, past the limit of {MAX_RUN_BYTES / 2**30:g} "
+            "GiB: simulate shorter runs, each starting where the last one ended"
+        )
     limit = robot.effort_limit if torque_limit else np.full(robot.nv, np.inf)
     limit = np.where(limit > 0, limit, np.inf)  # a zero limit in a URDF means "none given"
 
@@ -309,7 +396,6 @@ def simulate(
         "q0": q.tolist(),
         **controller.settings(),
     }
-    y_desired = controller.y_desired
 
     def trajectory(count: int, status: str) -> Trajectory:
         traj = Trajectory(
@@ -325,9 +411,21 @@ def simulate(
             settings=settings,
             status=status,
         )
-        if out is not None:
-            traj.save(out)
+        saturation = _saturation_warning(traj, robot)
+        if saturation is not None:
+            warn(saturation)
         return traj
+
+    def stopped(
+        kind: type[SimulationError], message: str, count: int, status: str
+    ) -> SimulationError:
+        """The run's error, with its samples, saved to ``out`` if asked (a failed save is
+        reported on the error, never in its place)."""
+        error = kind(message, trajectory(count, status))
+        error.save_error = _save(error.trajectory, out)
+        if error.save_error is not None:
+            error.add_note(f"the samples were not saved: {error.save_error}")
+        return error
 
     clip, speed_ok = _clip_torque, _within_speed
     if plant.backend == "numba":
@@ -362,17 +460,61 @@ def simulate(
                     f"t = {(k + 1) * dt:.4f} s"
                 )
     except SingularityError as exc:
-        raise SimulationSingularityError(
-            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(filled, f"singular: {exc}")
+        raise stopped(
+            SimulationSingularityError,
+            f"stopped at t = {k * dt:.4f} s: {exc}",
+            filled,
+            f"singular: {exc}",
         ) from exc
     except DivergenceError as exc:
-        raise DivergenceError(str(exc), trajectory(filled, f"diverged: {exc}")) from None
+        raise stopped(DivergenceError, str(exc), filled, f"diverged: {exc}") from None
     except KeyboardInterrupt:
-        raise SimulationInterruptedError(
-            f"interrupted at t = {k * dt:.4f} s", trajectory(filled, "interrupted")
+        raise stopped(
+            SimulationInterruptedError, f"interrupted at t = {k * dt:.4f} s", filled, "interrupted"
         ) from None
     except (FloatingPointError, np.linalg.LinAlgError) as exc:
-        raise SimulationError(
-            f"stopped at t = {k * dt:.4f} s: {exc}", trajectory(filled, f"failed: {exc}")
+        raise stopped(
+            SimulationError, f"stopped at t = {k * dt:.4f} s: {exc}", filled, f"failed: {exc}"
         ) from exc
-    return trajectory(n_samples, "complete")
+    traj = trajectory(n_samples, "complete")
+    try:
+        failed = _save(traj, out, interruptible=True)
+    except KeyboardInterrupt:
+        error = SimulationInterruptedError(
+            f"interrupted while saving to {str(out)!r}: the run completed ({n_samples} "
+            "samples, in error.trajectory) and the file keeps its previous content",
+            traj,
+        )
+        error.save_error = OutputPathError(str(out), "interrupted while writing it")
+        raise error from None
+    if failed is not None:
+        warn(
+            SaveWarning(
+                f"the run completed but was not saved: {failed}; it is returned all the "
+                "same (save it elsewhere with trajectory.save(path))",
+                failed,
+            )
+        )
+    return traj
+
+
+def _save(
+    traj: Trajectory, out: str | Path | None, *, interruptible: bool = False
+) -> OutputPathError | None:
+    """Save ``traj`` to ``out`` if given; the error of a failed save, else ``None``.
+
+    A second Ctrl-C during the save of a stopped run (``interruptible`` off) is recorded
+    as a failed save, so the run's own error still reaches the caller; the file keeps its
+    previous content either way (the write is atomic).
+    """
+    if out is None:
+        return None
+    try:
+        traj.save(out)
+    except OutputPathError as exc:
+        return exc
+    except KeyboardInterrupt:
+        if interruptible:
+            raise
+        return OutputPathError(str(out), "interrupted while writing it; it keeps its old content")
+    return None
