@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -214,6 +215,23 @@ def test_observer_check_decays_at_least_at_the_proven_rate(paper, short_runs):
     decaying = np.arange(np.flatnonzero(check.error < 3 * floor)[0])
     assert decaying.size >= 5
     assert np.all(check.error[decaying] <= check.bound[decaying] * (1 + 1e-9))
+    # the floor is the error of the same loop from zhat(0) = z(0), over the same 0.5 s
+    dahl = short_runs[0][1].trajectory
+    near = dahl.t <= check.t[-1] + 1e-12
+    assert check.floor == pytest.approx(np.linalg.norm(dahl.z_hat - dahl.z, axis=1)[near].max())
+    assert floor <= check.floor  # the companion's own tail sits under it
+    assert check.within_bound
+    assert np.all(check.error <= np.maximum(check.bound, check.floor) * (1 + 1e-9))
+
+
+def test_an_observer_error_above_the_bound_is_reported(paper, short_runs):
+    """within_bound is computed, not asserted: a floor from a perfect run fails it."""
+    dahl = short_runs[0][1].trajectory
+    perfect = dataclasses.replace(dahl, z_hat=dahl.z.copy())  # zero sampling error
+    check = observer_check(paper, duration=0.3, reference=perfect)
+    assert check is not None
+    assert check.floor == 0.0
+    assert not check.within_bound
 
 
 def test_observer_check_is_none_for_a_static_plant(pelican):
@@ -286,6 +304,92 @@ def test_figures(short_runs, tmp_path):
     heights = [p.get_height() for p in err_ax.patches]
     # ideal sensor + paper, per controller: the simulated errors are the diagnoses'
     assert heights[:2] == [viscous.diagnosis.error, dahl.diagnosis.error]
+
+
+def _line(ax, label_start: str):
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label().startswith(label_start)]
+    return line
+
+
+def test_the_run_figure_shows_error_on_a_log_scale_torques_and_observer(short_runs, pelican):
+    from opfric.viz.plots import run_figure
+
+    viscous, dahl = short_runs[0]
+    fig = run_figure(
+        dahl.trajectory, joint_names=pelican.joint_names, effort_limit=pelican.effort_limit
+    )
+    outputs, (error, torque, observer) = fig.subfigs[0].get_axes(), fig.subfigs[1].get_axes()
+    assert len(outputs) == 2
+    traj = dahl.trajectory
+    assert error.get_yscale() == "log"
+    np.testing.assert_allclose(
+        _line(error, "|y_d - y|").get_ydata(), np.linalg.norm(traj.y_desired - traj.y, axis=1)
+    )
+    assert _line(error, "band").get_ydata()[0] == 1e-3
+    np.testing.assert_array_equal(_line(torque, "elbow").get_ydata(), traj.tau[:, 1])
+    assert observer.get_yscale() == "log"
+    np.testing.assert_allclose(
+        np.nan_to_num(_line(observer, "|zhat - z|").get_ydata()),
+        np.linalg.norm(traj.z_hat - traj.z, axis=1),
+    )
+    # a static law has no observer panel
+    assert len(run_figure(viscous.trajectory).subfigs[1].get_axes()) == 2
+
+
+def test_the_torque_panel_draws_the_limits_a_run_reaches(pelican):
+    from opfric.viz.plots import run_figure
+
+    scen = paper_scenario(duration=0.3)
+    scen = dataclasses.replace(scen, kp=40.0 * scen.kp)
+    with pytest.warns(opfric.exceptions.SaturationWarning):
+        traj = scen.run("dahl")
+    fig = run_figure(traj, joint_names=pelican.joint_names, effort_limit=pelican.effort_limit)
+    torque = fig.subfigs[1].get_axes()[1]
+    clipped = traj.saturated.mean(axis=0)
+    label = _line(torque, "elbow").get_label()
+    assert f"clipped on {100 * clipped[1]:.2g} % of samples" in label
+    limits = sorted(
+        float(ln.get_ydata()[0]) for ln in torque.get_lines() if ln.get_linestyle() == "--"
+    )
+    assert [v for v in limits if abs(v) == 15.0] == [-15.0, 15.0]  # the elbow's +-15 N m
+
+
+def test_the_bound_is_drawn_down_to_the_shaded_sampling_floor(short_runs):
+    from matplotlib.patches import Rectangle
+
+    from opfric.viz.plots import observer_error_figure
+
+    dahl = short_runs[0][1]
+    check = dahl.observer_check
+    ax = observer_error_figure(dahl.trajectory, check).get_axes()[0]
+    bound = _line(ax, "bound c1 exp(-c2 t)")
+    drawn = np.asarray(bound.get_ydata())
+    assert drawn.min() == pytest.approx(check.floor)  # it stops at the floor...
+    assert drawn.max() == pytest.approx(check.c1)  # ...from c1 at t = 0
+    (floor,) = [p for p in ax.patches if isinstance(p, Rectangle) and "floor" in p.get_label()]
+    assert f"{check.floor:.2g} rad" in floor.get_label()
+    assert floor.get_bbox().y1 == pytest.approx(check.floor)
+    assert "within max(bound, floor)" in ax.get_title()
+
+
+def test_figures_are_written_atomically(short_runs, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from opfric.exceptions import OutputPathError
+    from opfric.viz.plots import outputs_figure, save_figure
+
+    path = save_figure(outputs_figure(short_runs[0][0].trajectory), tmp_path / "run.png")
+    before = path.read_bytes()
+
+    def failing(self, fname, **kwargs):
+        Path(fname).write_bytes(b"\x89PNG half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", failing)
+    with pytest.raises(OutputPathError, match=r"run\.png': writing the figure failed"):
+        save_figure(outputs_figure(short_runs[0][1].trajectory), path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["run.png"]
 
 
 def test_import_opfric_and_the_cli_stay_light():

@@ -13,7 +13,7 @@ from the quantised angle (backward difference by default).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +56,11 @@ class ObserverCheck:
     remains is the sampling error. This companion run starts the plant's bristles
     deflected (``z0``), the estimate at 0, and follows the error's decay.
 
+    The bound is proven for the continuous-time loop; the digital loop adds an error of
+    order ``dt`` that no initial condition removes: the *sampling floor*, measured as
+    the largest ``|zhat - z|`` of the same loop started with ``zhat(0) = z(0)`` over the
+    same time. The check holds when the error stays under the larger of the two.
+
     Attributes:
         t: sample times [s].
         error: |zhat - z| [rad] of the companion run.
@@ -64,6 +69,8 @@ class ObserverCheck:
         c2: ``min_q lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(Sigma0 K0^-1)`` over the
             configurations visited [1/s].
         z0: the plant's initial bristle deflection [rad].
+        floor: the sampling floor [rad] (see above).
+        within_bound: ``error <= max(bound, floor)`` at every sample.
     """
 
     t: FloatArray
@@ -72,6 +79,8 @@ class ObserverCheck:
     c1: float
     c2: float
     z0: FloatArray
+    floor: float
+    within_bound: bool
 
 
 @dataclass(frozen=True)
@@ -147,26 +156,26 @@ def observer_check(
     cutoff_hz: float = CUTOFF_HZ,
     duration: float = OBSERVER_CHECK_DURATION,
     deflection: float = OBSERVER_CHECK_DEFLECTION,
+    reference: Trajectory | None = None,
 ) -> ObserverCheck | None:
     """Run the Dahl law with the plant's bristles deflected at the start and compare
     |zhat - z| with ``c1 exp(-c2 t)`` (EQUATIONS.md, after (11)).
 
     ``z0_i = +-deflection * fc_i / sigma0_i`` with alternating signs, ``zhat(0) = 0``.
-    Returns ``None`` when the plant has no bristle state.
+    The sampling floor comes from ``reference``, the same law run from ``zhat(0) = z(0)``
+    with this sensor (run here over ``duration`` when not given). Returns ``None`` when
+    the plant has no bristle state.
     """
     plant = scenario.plant
     if not isinstance(plant, DahlFriction):
         return None
     signs = np.where(np.arange(plant.n_joints) % 2 == 0, -1.0, 1.0)
     z0 = deflection * plant.presliding_length * signs
-    traj = scenario.run(
-        "dahl",
-        sensor=sensor,
-        velocity=velocity,
-        cutoff_hz=cutoff_hz,
-        duration=min(duration, scenario.duration),
-        z0=z0,
-    )
+    span = min(duration, scenario.duration)
+    options: dict[str, Any] = {"sensor": sensor, "velocity": velocity, "cutoff_hz": cutoff_hz}
+    traj = scenario.run("dahl", duration=span, z0=z0, **options)
+    if reference is None:
+        reference = scenario.run("dahl", duration=span, **options)
     sigma0, k0 = scenario.friction.sigma0, scenario.k0
     robot = scenario.robot
     step = max(1, len(traj) // 50)
@@ -174,9 +183,92 @@ def observer_check(
     ratio = sigma0 / k0
     error = np.linalg.norm(traj.z_hat - traj.z, axis=1)
     c1 = float(np.sqrt(ratio.max() / ratio.min()) * error[0])
+    bound = c1 * np.exp(-c2 * traj.t)
+    near = reference.t <= traj.t[-1] + 1e-12
+    floor = float(np.linalg.norm(reference.z_hat[near] - reference.z[near], axis=1).max())
+    within = bool(np.all(error <= np.maximum(bound, floor) * (1 + 1e-9)))
     return ObserverCheck(
-        t=traj.t, error=error, bound=c1 * np.exp(-c2 * traj.t), c1=c1, c2=float(c2), z0=z0
+        t=traj.t,
+        error=error,
+        bound=bound,
+        c1=c1,
+        c2=float(c2),
+        z0=z0,
+        floor=floor,
+        within_bound=within,
     )
+
+
+def iter_paper_experiments(
+    *,
+    sensors: Sequence[str] = SENSORS,
+    compensations: Sequence[str] = COMPENSATIONS,
+    duration: float | None = None,
+    velocity: str = "backward",
+    cutoff_hz: float = CUTOFF_HZ,
+    scenario: Scenario | None = None,
+    observer_checks: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> Iterator[ExperimentResult]:
+    """The runs of :func:`run_paper_experiments`, each yielded as soon as it is done, so
+    that a caller keeps (and can save) every finished run when a later one is
+    interrupted. The arguments are checked before the first run starts."""
+    for s in sensors:
+        if s not in SENSORS:
+            raise ChoiceError("sensor", s, SENSORS)
+    for c in compensations:
+        if c not in COMPENSATIONS:
+            raise ChoiceError("compensation", c, COMPENSATIONS)
+    scen = scenario if scenario is not None else paper_scenario(duration=duration)
+    return _runs(
+        scen,
+        plan=[(s, c) for s in sensors for c in compensations],
+        duration=scen.duration if duration is None else duration,
+        velocity=velocity,
+        cutoff_hz=cutoff_hz,
+        observer_checks=observer_checks,
+        progress=progress,
+    )
+
+
+def _runs(
+    scen: Scenario,
+    *,
+    plan: list[tuple[str, str]],
+    duration: float,
+    velocity: str,
+    cutoff_hz: float,
+    observer_checks: bool,
+    progress: Callable[[str], None] | None,
+) -> Iterator[ExperimentResult]:
+    reported = reported_results(scen)
+    for i, (sensor, comp) in enumerate(plan, start=1):
+        if progress is not None:
+            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
+        start = time.perf_counter()
+        traj = scen.run(
+            comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=duration
+        )
+        v_est = None
+        if sensor != "ideal":
+            v_est = measured_velocity(
+                scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
+            )
+        check = None
+        if comp == "dahl" and observer_checks:
+            check = observer_check(
+                scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, reference=traj
+            )
+        yield ExperimentResult(
+            compensation=comp,
+            sensor=sensor,
+            trajectory=traj,
+            metrics=traj.metrics(window=1.0),
+            diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
+            reported=reported.get(comp),
+            observer_check=check,
+            seconds=time.perf_counter() - start,
+        )
 
 
 def run_paper_experiments(
@@ -207,42 +299,18 @@ def run_paper_experiments(
 
     Raises:
         ChoiceError: an unknown sensor or compensation.
-        SimulationError: a run stopped early (``SimulationInterruptedError`` on Ctrl-C).
+        SimulationError: a run stopped early (``SimulationInterruptedError`` on Ctrl-C);
+            :func:`iter_paper_experiments` gives the runs finished before it.
     """
-    for s in sensors:
-        if s not in SENSORS:
-            raise ChoiceError("sensor", s, SENSORS)
-    for c in compensations:
-        if c not in COMPENSATIONS:
-            raise ChoiceError("compensation", c, COMPENSATIONS)
-    scen = scenario if scenario is not None else paper_scenario(duration=duration)
-    dur = scen.duration if duration is None else duration
-    reported = reported_results(scen)
-    plan = [(s, c) for s in sensors for c in compensations]
-    results = []
-    for i, (sensor, comp) in enumerate(plan, start=1):
-        if progress is not None:
-            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
-        start = time.perf_counter()
-        traj = scen.run(comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=dur)
-        v_est = None
-        if sensor != "ideal":
-            v_est = measured_velocity(
-                scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
-            )
-        check = None
-        if comp == "dahl" and observer_checks:
-            check = observer_check(scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz)
-        results.append(
-            ExperimentResult(
-                compensation=comp,
-                sensor=sensor,
-                trajectory=traj,
-                metrics=traj.metrics(window=1.0),
-                diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
-                reported=reported.get(comp),
-                observer_check=check,
-                seconds=time.perf_counter() - start,
-            )
+    return list(
+        iter_paper_experiments(
+            sensors=sensors,
+            compensations=compensations,
+            duration=duration,
+            velocity=velocity,
+            cutoff_hz=cutoff_hz,
+            scenario=scenario,
+            observer_checks=observer_checks,
+            progress=progress,
         )
-    return results
+    )
