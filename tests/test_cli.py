@@ -100,6 +100,9 @@ def test_reproduce_writes_files_per_run(reproduced):
         if _viz_function("to_html") is not None:
             assert (out / f"{comp}_{sensor}.html").stat().st_size > 0
     assert (out / "summary.png").read_bytes().startswith(b"\x89PNG")
+    table = (out / "table.txt").read_text()
+    assert "Why (from the numbers" in table
+    assert table.strip() in reproduced[2]  # the table printed (on stderr with --json)
 
 
 def test_reproduce_table_explanations_follow_the_runs(reproduced):
@@ -228,7 +231,7 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
         ),
         (
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--target", "1", "2", "3"],
-            "target has shape (3,); expected (2,): x, z [m]",
+            "--target has shape (3,); expected (2,): x, z [m]",
         ),
         (
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--target", "2", "2"],
@@ -236,11 +239,11 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
         ),
         (
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--kp", "-1"],
-            "kp must be positive definite",
+            "--kp must be positive definite",
         ),
         (
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--duration", "0"],
-            "duration must be a positive number; got 0.0",
+            "--duration must be a positive number; got 0.0",
         ),
         (
             [
@@ -260,7 +263,7 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
         ),
         (
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--dt", "nan"],
-            "dt must be a positive number",
+            "--dt must be a positive number; got nan",
         ),
         (["simulate", "--robot", "panda", "--compensation", "dahl"], "no default task"),
         (
@@ -269,8 +272,25 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
         ),
         (
             ["simulate", "--robot", "z1", "--lock", "wrist", "--compensation", "dahl"],
-            "joint 'wrist' not in the model; joints: 'joint1'",
+            "--lock: joint 'wrist' not in the model; joints: 'joint1'",
         ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--q0", "4", "0.5"],
+            "--q0 puts joint 'shoulder' at 4, 0.858 above its limits [-3.141592654, 3.141592654]",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--out", "/dev/full"],
+            "--out: cannot write '/dev/full': it is not a regular file",
+        ),
+        (
+            ["simulate", "--robot", "pelican", "--compensation", "dahl", "--plot", "/proc/a.png"],
+            "--plot: cannot write '/proc/a.png': cannot write in '/proc'",
+        ),
+        (
+            ["reproduce", "--out", "/proc/figures"],
+            "--out: cannot write '/proc/figures/summary.png'",
+        ),
+        (["reproduce", "--duration", "-1"], "--duration must be a positive number; got -1.0"),
         (["reproduce", "--sensor", "laser"], "invalid choice: 'laser'"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
     ],
@@ -281,6 +301,7 @@ def test_bad_input_exits_2_with_one_helpful_line(argv, message):
     assert message in stderr
     assert "Traceback" not in stderr
     assert stdout == ""
+    assert len(stderr.splitlines()) == 1 or "usage:" in stderr  # argparse adds its usage
 
 
 def test_unknown_robot_lists_the_known_names():
@@ -384,3 +405,160 @@ def test_a_run_with_locked_joints_plays_back(tmp_path):
     assert code == 0, stderr
     assert f"wrote {page}" in stdout
     assert page.stat().st_size > 100_000  # the robot's meshes are in the page
+
+
+# --- verdicts and exit codes ------------------------------------------------------------
+
+
+def _simulate(*flags: str) -> tuple[int, str, str]:
+    return _run(["simulate", "--robot", "pelican", *flags])
+
+
+def _verdict(stdout: str) -> str:
+    (line,) = [ln for ln in stdout.splitlines() if ln.startswith("  verdict ")]
+    return line.split(None, 1)[1]
+
+
+def test_the_verdict_line_is_earned_by_the_numbers(tmp_path):
+    run = tmp_path / "dahl.npz"
+    code, stdout, _ = _simulate("--compensation", "dahl", "--out", str(run))
+    assert code == 0
+    m = opfric.Trajectory.load(run).metrics(window=1.0)
+    assert m.settled
+    assert _verdict(stdout).startswith(
+        f"converged: inside the 0.001 band over the last 1 s (since t = {m.settling_time:.3g} s)"
+    )
+    code, stdout, _ = _simulate("--compensation", "viscous", "--out", str(run))
+    assert code == 0  # the run is done; the law holds the arm off the target
+    m = opfric.Trajectory.load(run).metrics(window=1.0)
+    assert not m.settled
+    assert _verdict(stdout).startswith("held: not inside the 0.001 band")
+    assert f"|y_d - y| = {m.final_error:.3g} at the end" in _verdict(stdout)
+
+
+def test_a_saturated_run_fails_with_exit_1(tmp_path):
+    run = tmp_path / "sat.npz"
+    code, stdout, stderr = _simulate(
+        "--compensation", "dahl", "--kp", "3000", "--duration", "0.3", "--out", str(run)
+    )
+    assert code == 1
+    m = opfric.Trajectory.load(run).metrics(window=1.0)
+    assert m.saturated_fraction > 0.05 and not m.settled
+    assert _verdict(stdout).startswith(
+        f"saturated: torque clipped on {100 * m.saturated_fraction:.3g} % of the samples "
+        "(more than 5 %)"
+    )
+    assert "opfric: warning: the torque was clipped to the effort limits" in stderr
+
+
+def test_a_diverging_run_fails_with_exit_1_and_keeps_its_samples(tmp_path, monkeypatch):
+    from opfric.sim import simulator
+
+    advance = simulator.Plant.advance
+    calls = {"n": 0}
+
+    def blowing_up(self, q, v, z, tau, dt):
+        calls["n"] += 1
+        q, v, z = advance(self, q, v, z, tau, dt)
+        return (q, np.full_like(v, np.nan), z) if calls["n"] == 100 else (q, v, z)
+
+    monkeypatch.setattr(simulator.Plant, "advance", blowing_up)
+    run = tmp_path / "diverged.npz"
+    code, stdout, stderr = _simulate("--compensation", "dahl", "--out", str(run))
+    assert code == 1
+    assert stdout == ""
+    assert "opfric: error: joint velocity [nan, nan] [rad/s] beyond max_speed" in stderr
+    assert f"the 100 samples computed are saved in {run}" in stderr
+    assert "Traceback" not in stderr
+    assert opfric.Trajectory.load(run).status.startswith("diverged")
+
+
+def test_a_save_that_fails_after_the_run_exits_1(tmp_path, monkeypatch):
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez_compressed", full_disk)
+    code, stdout, stderr = _simulate(
+        "--compensation", "dahl", "--duration", "0.1", "--out", str(tmp_path / "run.npz")
+    )
+    assert code == 1
+    assert "  saved           NOT saved" in stdout
+    assert "opfric: warning: the run completed but was not saved" in stderr
+    assert "No space left on device" in stderr
+
+
+def test_a_bug_is_one_line_and_exit_1(monkeypatch):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("boom")
+
+    monkeypatch.setattr("opfric.experiments.diagnose", broken)
+    argv = ["--compensation", "dahl", "--duration", "0.01"]
+    code, _, stderr = _simulate(*argv)
+    assert code == 1
+    (line,) = stderr.splitlines()
+    assert line.startswith("opfric: internal error: ZeroDivisionError: boom (at test_cli.py:")
+    assert "rerun with --debug" in line
+    with pytest.raises(ZeroDivisionError):
+        _simulate(*argv, "--debug")
+
+
+def test_every_subcommand_gets_debug_and_the_exit_codes(monkeypatch):
+    """A registrar of another module: its handler's errors map to the same exit codes."""
+    from opfric import cli
+    from opfric.exceptions import DivergenceError, InvalidInputError
+
+    raised = {
+        "diverge": DivergenceError("the arm flew off"),
+        "bad": InvalidInputError("--speed must be positive"),
+        "stop": KeyboardInterrupt(),
+    }
+
+    def register(sub):
+        extra = sub.add_parser("extra")
+        extra.add_argument("what", choices=sorted(raised))
+
+        def handler(args):
+            raise raised[args.what]
+
+        extra.set_defaults(handler=handler)
+
+    monkeypatch.setattr(cli, "REGISTRARS", (*cli.REGISTRARS, register))
+    codes = {what: _run(["extra", what]) for what in raised}
+    assert {what: c[0] for what, c in codes.items()} == {"diverge": 1, "bad": 2, "stop": 130}
+    assert codes["diverge"][2] == "opfric: error: the arm flew off\n"
+    assert codes["bad"][2] == "opfric: error: --speed must be positive\n"
+    with pytest.raises(InvalidInputError):
+        _run(["extra", "bad", "--debug"])
+
+
+def test_reproduce_interrupted_keeps_the_finished_runs(tmp_path, monkeypatch):
+    """Ctrl-C during the third of four runs: the two finished runs are written, with
+    the table so far and the summary, and the exit code is 130."""
+    from opfric.sim import simulator
+
+    advance = simulator.Plant.advance
+    calls = {"n": 0}
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2 * 300 + 120:  # 300 plant steps per 0.3 s run
+            raise KeyboardInterrupt
+        return advance(self, *args, **kwargs)
+
+    monkeypatch.setattr(simulator.Plant, "advance", interrupted)
+    argv = ["reproduce", "--sensor", "ideal", "--duration", "0.3", "--out", str(tmp_path)]
+    code, stdout, stderr = _run(argv)
+    assert code == 130
+    assert "opfric: interrupted during run 3 of 4: the 2 finished runs of 4 are written" in stderr
+    names = sorted(p.name for p in tmp_path.iterdir())
+    finished = [f"{c}_ideal.{ext}" for c in ("none", "viscous") for ext in ("npz", "png")]
+    assert set(finished) <= set(names)
+    assert not any(n.startswith(("coulomb", "dahl")) for n in names)
+    assert {"summary.png", "table.txt"} <= set(names)
+    assert not any(n.startswith(".") for n in names)  # no temporary file left
+    for comp in ("none", "viscous"):
+        traj = opfric.Trajectory.load(tmp_path / f"{comp}_ideal.npz")
+        assert (len(traj), traj.status) == (301, "complete")
+    table = (tmp_path / "table.txt").read_text()
+    assert "plain law" in table and "(18) viscous" in table and "(17)" not in table
+    assert table.strip() in stdout

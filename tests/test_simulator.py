@@ -50,7 +50,8 @@ def test_torque_limits_are_applied_and_recorded(pelican):
     friction = plant()
     ctrl, q0 = controller(pelican, observer(friction))
     ctrl.kp = 40.0 * ctrl.kp  # an aggressive loop asks for more than 15 N m at the elbow
-    traj = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=0.3)
+    with pytest.warns(opfric.exceptions.SaturationWarning):
+        traj = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=0.3)
     assert traj.saturated[:, 1].any()
     assert np.all(np.abs(traj.tau) <= pelican.effort_limit + 1e-12)
     assert traj.metrics().saturated_fraction > 0
@@ -165,6 +166,7 @@ def test_unreachable_and_singular_targets_are_refused(pelican):
         controller(pelican, observer(friction), target=[0.52, 0.0])  # arm stretched
 
 
+@pytest.mark.filterwarnings("ignore::opfric.exceptions.SaturationWarning")
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_a_run_through_a_singularity_stops_and_keeps_its_samples(pelican, tmp_path, backend):
     friction = plant()

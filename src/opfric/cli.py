@@ -1,4 +1,4 @@
-"""The ``opfric`` command line: ``reproduce``, ``simulate``, ``play``, ``bench``.
+"""The ``opfric`` command line: ``reproduce``, ``simulate``, ``play``, ``bench``, ``study``.
 
     opfric reproduce [--out DIR] [--sensor ideal|encoder] [--json] [--duration S]
     opfric simulate --robot NAME_OR_URDF --compensation none|viscous|coulomb|dahl
@@ -7,35 +7,56 @@
     opfric play run.npz [--html out.html] [--speed X]
     opfric bench [--json out.json] [--quick]
 
-Exit codes: 0 success; 2 bad input (one line ``opfric: error: ...`` on stderr, a
-traceback only with ``--debug``); 130 interrupted (Ctrl-C), after saving what was
-computed to ``--out``.
+Exit codes of every command (:func:`main` maps them, so a subcommand's handler gets
+them by raising): 0 done; 1 the run failed (divergence, singularity, a saturated run,
+a result that could not be written); 2 bad input or usage (one line ``opfric: error:
+...`` on stderr, naming the flag; a traceback only with ``--debug``); 130 interrupted
+(Ctrl-C), after saving what was finished.
+
+Subcommands come from the registrars in :data:`REGISTRARS`: each takes the
+subparsers object, adds its parser and sets ``handler`` (a function of the parsed
+arguments returning an exit code). ``--debug`` is added to every subcommand.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+import traceback
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib import import_module
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
+from ._files import check_output_path
 from .exceptions import (
+    FrameNotFoundError,
     InvalidInputError,
+    JointNotFoundError,
     OpfricError,
+    SaveWarning,
     SimulationError,
     SimulationInterruptedError,
     TrajectoryFileError,
 )
 
+if TYPE_CHECKING:
+    from .experiments.paper import ExperimentResult
+
 EXIT_OK = 0
-EXIT_ERROR = 2
+#: the run failed: divergence, singularity, saturation, a result that was not written
+EXIT_FAILED = 1
+#: bad input or usage
+EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+
+#: adds one subcommand to the parser's subparsers
+Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
 
 
 def _err(message: str) -> None:
@@ -58,108 +79,239 @@ def _fmt(values: Any, spec: str = ".5g") -> str:
     return "[" + ", ".join(format(float(v), spec) for v in rounded) + "]"
 
 
+# --- errors named by their flags -----------------------------------------------------------
+
+
+def _with_flag(message: str, name: str, flag: str) -> str:
+    """``message`` about the API argument ``name``, told about the flag instead."""
+    if message.startswith(name + " ") or message.startswith(name + "["):
+        return flag + message[len(name) :]
+    return f"{flag}: {message}"
+
+
+@contextlib.contextmanager
+def flags(names: Mapping[str, str]) -> Iterator[None]:
+    """Errors about an API argument in ``names`` (``{"q0": "--q0"}``) are raised again
+    as :class:`~opfric.exceptions.InvalidInputError` naming the flag that set it.
+
+    The argument is the error's ``name`` attribute (shape, range and type errors carry
+    one); a missing joint is ``"locked_joints"``, a missing frame ``"tip"``. A run's own
+    error (a :class:`~opfric.exceptions.SimulationError`) passes through unchanged.
+    """
+    try:
+        yield
+    except SimulationError:
+        raise
+    except OpfricError as exc:
+        name = getattr(exc, "name", None)
+        if isinstance(exc, JointNotFoundError):
+            name = "locked_joints"
+        elif isinstance(exc, FrameNotFoundError):
+            name = "tip"
+        if not isinstance(name, str) or name not in names:
+            raise
+        raise InvalidInputError(_with_flag(str(exc), name, names[name])) from exc
+
+
+def check_output(path: str | Path, flag: str, *, what: str = "output") -> Path:
+    """``path`` checked writable before a command starts its work (else an
+    :class:`~opfric.exceptions.InvalidInputError` naming ``flag``)."""
+    try:
+        return check_output_path(path, what=what)
+    except OpfricError as exc:
+        raise InvalidInputError(f"{flag}: {exc}") from exc
+
+
+@contextlib.contextmanager
+def _passing_warnings(caught: list[warnings.WarningMessage]) -> Iterator[None]:
+    """Record the warnings of a block in ``caught``, and show them when it ends."""
+    with warnings.catch_warnings(record=True) as recorded:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            caught.extend(recorded)
+    for w in recorded:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 # --- reproduce ---------------------------------------------------------------------------
 
 
+class _RunFiles:
+    """Writes each finished run of ``reproduce`` as soon as it is done: its figures,
+    and with ``data`` its trajectory (.npz) and an HTML player."""
+
+    def __init__(self, scenario: Any, out: Path, *, data: bool) -> None:
+        self.scenario = scenario
+        self.out = out
+        self.data = data
+        self.written: list[Path] = []
+        self.to_html = _viz_function("to_html") if data else None
+        if data and self.to_html is None:
+            _err("warning: opfric.viz.to_html is not available: no HTML players written")
+
+    def write(self, r: ExperimentResult) -> None:
+        from .experiments.scenario import COMPENSATION_LABELS
+        from .viz.plots import observer_error_figure, run_figure, save_figure
+
+        robot = self.scenario.robot
+        fig = run_figure(
+            r.trajectory,
+            title=f"{COMPENSATION_LABELS[r.compensation]}, {r.sensor} sensor",
+            reported=r.reported.y if r.reported is not None else None,
+            joint_names=robot.joint_names,
+            effort_limit=robot.effort_limit,
+        )
+        self.written.append(save_figure(fig, self.out / f"{r.name}.png"))
+        if r.observer_check is not None:
+            fig = observer_error_figure(
+                r.trajectory, r.observer_check, title=f"observer error, {r.sensor} sensor"
+            )
+            self.written.append(save_figure(fig, self.out / f"{r.name}_observer.png"))
+        if not self.data:
+            return
+        self.written.append(r.trajectory.save(self.out / f"{r.name}.npz"))
+        if self.to_html is not None:
+            try:
+                page = self.to_html(robot, r.trajectory, self.out / f"{r.name}.html")
+                self.written.append(Path(page))
+            except (ImportError, OpfricError) as exc:
+                _err(f"warning: no HTML player for {r.name}: {exc}")
+                self.to_html = None
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ._files import write_text
     from .experiments import SENSORS, format_table, paper_scenario, results_json
-    from .experiments.paper import run_paper_experiments
-    from .experiments.report import velocity_description
-    from .experiments.scenario import COMPENSATION_LABELS
-    from .viz.plots import observer_error_figure, outputs_figure, save_figure, summary_figure
+    from .experiments.paper import iter_paper_experiments
+    from .experiments.report import velocity_description, verdict
+    from .experiments.scenario import COMPENSATIONS
+    from .viz.plots import save_figure, summary_figure
 
     text: TextIO = sys.stderr if args.json else sys.stdout
+    out = Path(args.out)
+    check_output(out / "summary.png", "--out", what="figure")
     sensors = (args.sensor,) if args.sensor else SENSORS
-    scenario = paper_scenario(duration=args.duration)
+    options = {"velocity": args.velocity, "cutoff_hz": args.cutoff}
+    with flags({"duration": "--duration", "cutoff_hz": "--cutoff"}):
+        scenario = paper_scenario(duration=args.duration)
+        if "encoder" in sensors:
+            scenario.sensor("encoder", **options)  # a bad --cutoff fails now, not at run 5
+        runs = iter_paper_experiments(
+            scenario=scenario,
+            sensors=sensors,
+            progress=lambda line: print(line, file=sys.stderr, flush=True),
+            **options,
+        )
+    total = len(sensors) * len(COMPENSATIONS)
     if "encoder" in sensors:
         print(
             f"encoder velocity: {velocity_description(args.velocity, args.cutoff)}",
             file=sys.stderr,
         )
-    results = run_paper_experiments(
-        scenario=scenario,
-        sensors=sensors,
-        velocity=args.velocity,
-        cutoff_hz=args.cutoff,
-        progress=lambda line: print(line, file=sys.stderr, flush=True),
-    )
-    print(format_table(results, scenario, velocity=args.velocity, cutoff_hz=args.cutoff), file=text)
-
-    out = Path(args.out)
-    written: list[Path] = []
-    to_html = None if args.no_data else _viz_function("to_html")
-    if not args.no_data and to_html is None:
-        _err("warning: opfric.viz.to_html is not available: no HTML players written")
-    for r in results:
-        label = f"{COMPENSATION_LABELS[r.compensation]}, {r.sensor} sensor"
-        reported = r.reported.y if r.reported is not None else None
-        written.append(
-            save_figure(
-                outputs_figure(r.trajectory, title=label, reported=reported), out / f"{r.name}.png"
-            )
-        )
-        if r.observer_check is not None:
-            fig = observer_error_figure(
-                r.trajectory, r.observer_check, title=f"observer error, {r.sensor} sensor"
-            )
-            written.append(save_figure(fig, out / f"{r.name}_observer.png"))
+    files = _RunFiles(scenario, out, data=not args.no_data)
+    results: list[ExperimentResult] = []
+    stopped: BaseException | None = None
+    try:
+        for r in runs:
+            files.write(r)
+            results.append(r)
+    except (KeyboardInterrupt, SimulationError) as exc:
+        stopped = exc  # keep what is finished, then say so
+    if results:
+        table = format_table(results, scenario, velocity=args.velocity, cutoff_hz=args.cutoff)
+        print(table, file=text)
         if not args.no_data:
-            written.append(r.trajectory.save(out / f"{r.name}.npz"))
-            if to_html is not None:
-                try:
-                    written.append(
-                        Path(to_html(scenario.robot, r.trajectory, out / f"{r.name}.html"))
-                    )
-                except (ImportError, OpfricError) as exc:
-                    _err(f"warning: no HTML player for {r.name}: {exc}")
-                    to_html = None
-    title = "The paper's experiment on the simulated Pelican: error and ripple per controller"
-    written.append(save_figure(summary_figure(results, title=title), out / "summary.png"))
-    print(f"\nwrote {len(written)} files to {out}/", file=text)
+            files.written.append(write_text(out / "table.txt", table + "\n", what="table"))
+        title = "The paper's experiment on the simulated Pelican: error and ripple per controller"
+        files.written.append(save_figure(summary_figure(results, title=title), out / "summary.png"))
+    print(f"\nwrote {len(files.written)} files to {out}/", file=text)
     if args.json:
         print(json.dumps(results_json(results)))
+    done = f"the {len(results)} finished runs of {total} are written"
+    if isinstance(stopped, KeyboardInterrupt | SimulationInterruptedError):
+        _err(f"interrupted during run {len(results) + 1} of {total}: {done}")
+        return EXIT_INTERRUPTED
+    if stopped is not None:
+        _err(f"error: run {len(results) + 1} of {total} failed: {stopped}; {done}")
+        return EXIT_FAILED
+    failed = [
+        r.name
+        for r in results
+        if verdict(r.trajectory, metrics=r.metrics, diagnosis=r.diagnosis).failed
+    ]
+    if failed:
+        _err(f"error: runs {', '.join(failed)} failed (saturated): see the table")
+        return EXIT_FAILED
     return EXIT_OK
 
 
 # --- simulate ----------------------------------------------------------------------------
 
+#: the API arguments ``opfric simulate`` sets, by the flag that sets them
+_SIMULATE_FLAGS = {
+    "target": "--target",
+    "start": "--start",
+    "kp": "--kp",
+    "kv": "--kv",
+    "k0": "--k0",
+    "dt": "--dt",
+    "duration": "--duration",
+    "cutoff_hz": "--cutoff",
+    "locked_joints": "--lock",
+    "tip": "--tip",
+}
+
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .experiments import build_scenario, diagnose, measured_velocity
+    from .experiments.report import verdict
     from .experiments.scenario import COMPENSATION_LABELS, describe_output
     from .robot import load_robot
 
-    robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
-    scen = build_scenario(
-        robot,
-        target=args.target,
-        start=args.start,
-        q0=args.q0,
-        plant=args.friction,
-        kp=args.kp,
-        kv=args.kv,
-        k0=args.k0,
-        dt=args.dt,
-        duration=args.duration,
-    )
+    for path, flag, what in ((args.out, "--out", "trajectory"), (args.plot, "--plot", "figure")):
+        if path:
+            check_output(path, flag, what=what)
+    names = dict(_SIMULATE_FLAGS)
+    # the start angles are q0 in the API: given by --q0, solved from --start, or the data's
+    names["q0"] = "--q0" if args.q0 else "--start" if args.start else "the start (data file)"
+    with flags(names):
+        robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
+        scen = build_scenario(
+            robot,
+            target=args.target,
+            start=args.start,
+            q0=args.q0,
+            plant=args.friction,
+            kp=args.kp,
+            kv=args.kv,
+            k0=args.k0,
+            dt=args.dt,
+            duration=args.duration,
+        )
+        sensor_options = {"velocity": args.velocity, "cutoff_hz": args.cutoff}
+        scen.sensor(args.sensor, **sensor_options)  # a bad --cutoff is refused now
     if scen.defaulted:
         _err(
             f"warning: robot {robot.name!r} has no data for these, so the documented defaults "
             f"of opfric.experiments.defaults are used: {'; '.join(scen.defaulted)}"
         )
-    traj = scen.run(
-        args.compensation,
-        sensor=args.sensor,
-        velocity=args.velocity,
-        cutoff_hz=args.cutoff,
-        out=args.out,
-    )
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with flags(names), _passing_warnings(caught):
+            traj = scen.run(args.compensation, sensor=args.sensor, out=args.out, **sensor_options)
+    except SimulationError as exc:
+        if args.out and exc.trajectory is not None and exc.save_error is None:
+            exc.add_note(f"the {len(exc.trajectory)} samples computed are saved in {args.out}")
+        raise
+    saved = not any(issubclass(w.category, SaveWarning) for w in caught)
     v_est = None
     if args.sensor != "ideal":
-        sensor = scen.sensor(args.sensor, velocity=args.velocity, cutoff_hz=args.cutoff)
-        v_est = measured_velocity(sensor, robot, traj)
+        v_est = measured_velocity(scen.sensor(args.sensor, **sensor_options), robot, traj)
     diag = diagnose(traj, scen, compensation=args.compensation, velocity_estimate=v_est)
     m = traj.metrics(window=1.0)
+    outcome = verdict(traj, metrics=m, diagnosis=diag)
     settle = "never" if not np.isfinite(m.settling_time) else f"{m.settling_time:.3f} s"
     lines = [
         f"{robot.name}: {scen.task!r}, {COMPENSATION_LABELS[args.compensation]}, "
@@ -176,17 +328,21 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"  peak torque     {_fmt(m.peak_torque, '.3g')} N m, clipped on "
         f"{100 * m.saturated_fraction:.1f} % of samples",
         f"  why             {diag.verdict}: {diag.explanation}",
+        f"  verdict         {outcome.line()}",
     ]
     if args.out:
-        lines.append(f"  saved           {args.out}")
+        lines.append(f"  saved           {args.out}" if saved else "  saved           NOT saved")
     if args.plot:
-        from .viz.plots import outputs_figure, save_figure
+        from .viz.plots import run_figure, save_figure
 
         title = f"{robot.name}: {COMPENSATION_LABELS[args.compensation]}, {args.sensor} sensor"
-        save_figure(outputs_figure(traj, title=title), args.plot)
+        fig = run_figure(
+            traj, title=title, joint_names=robot.joint_names, effort_limit=robot.effort_limit
+        )
+        save_figure(fig, args.plot)
         lines.append(f"  plot            {args.plot}")
     print("\n".join(lines))
-    return EXIT_OK
+    return EXIT_FAILED if outcome.failed or not saved else EXIT_OK
 
 
 def _locks(specs: Sequence[str] | None) -> dict[str, float | None]:
@@ -210,6 +366,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
     from .robot import load_robot
     from .sim import Trajectory
 
+    if args.html:
+        check_output(args.html, "--html", what="HTML player")
     traj = Trajectory.load(args.file)
     name = traj.settings.get("robot")
     if not isinstance(name, str) or not name:
@@ -225,12 +383,13 @@ def _cmd_play(args: argparse.Namespace) -> int:
     func = _viz_function(feature)
     if func is None:
         _err(f"error: opfric.viz.{feature} is not available in this install of opfric")
-        return EXIT_ERROR
-    if args.html:
-        path = func(robot, traj, args.html)
-        print(f"wrote {path}")
-    else:
-        func(robot, traj, speed=args.speed)
+        return EXIT_USAGE
+    with flags({"speed": "--speed"}):
+        if args.html:
+            path = func(robot, traj, args.html)
+            print(f"wrote {path}")
+        else:
+            func(robot, traj, speed=args.speed)
     return EXIT_OK
 
 
@@ -239,7 +398,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         bench_main: Callable[..., Any] = import_module("opfric.bench").main
     except (ImportError, AttributeError):
         _err("error: opfric bench needs opfric.bench.main, which this install does not have")
-        return EXIT_ERROR
+        return EXIT_USAGE
     code = bench_main(json_path=args.json, quick=args.quick)
     return code if isinstance(code, int) else EXIT_OK
 
@@ -278,6 +437,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
 # --- the parser --------------------------------------------------------------------------
 
 
+# --- the parser --------------------------------------------------------------------------
+
+
 def _add_debug(parser: argparse.ArgumentParser, default: Any) -> None:
     parser.add_argument(
         "--debug", action="store_true", default=default, help="show tracebacks of errors"
@@ -303,15 +465,8 @@ def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _parser() -> argparse.ArgumentParser:
-    from .experiments.scenario import ALL_COMPENSATIONS, PLANT_FRICTIONS, SENSORS
-
-    parser = argparse.ArgumentParser(
-        prog="opfric",
-        description="End-effector pose regulation with Dahl friction compensation.",
-    )
-    _add_debug(parser, False)
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+def _register_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from .experiments.scenario import SENSORS
 
     rep = sub.add_parser(
         "reproduce",
@@ -319,9 +474,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Run the paper's Section V experiment (four controllers, ideal and "
         "encoder sensors), print the table beside the paper's numbers, and write per run "
         "the trajectory (.npz), its figure, the observer-error figure, an HTML player, and "
-        "a summary figure.",
+        "at the end the table (table.txt) and a summary figure. Each run's files are "
+        "written when it finishes: Ctrl-C keeps the finished runs (exit 130).",
     )
-    _add_debug(rep, argparse.SUPPRESS)
     rep.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out/)")
     rep.add_argument("--sensor", choices=SENSORS, help="only this sensor (default: both)")
     rep.add_argument(
@@ -333,19 +488,26 @@ def _parser() -> argparse.ArgumentParser:
         "--duration", type=float, metavar="S", help="simulated time [s] (default: 5, the paper's)"
     )
     rep.add_argument(
-        "--no-data", action="store_true", help="write the figures only (no .npz, no .html)"
+        "--no-data",
+        action="store_true",
+        help="write the figures only (no .npz, no .html, no table.txt)",
     )
     _add_sensor_options(rep)
     rep.set_defaults(handler=_cmd_reproduce)
+
+
+def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from .experiments.scenario import ALL_COMPENSATIONS, PLANT_FRICTIONS, SENSORS
 
     sim = sub.add_parser(
         "simulate",
         help="one closed-loop run on any arm",
         description="Simulate one run. A bundled robot's data file supplies the friction, "
         "gains, start and target; other arms get the documented defaults of "
-        "opfric.experiments.defaults (with a warning). Flags override both.",
+        "opfric.experiments.defaults (with a warning). Flags override both. The last "
+        "line is the run's verdict (converged, held, chattering, moving, saturated); the "
+        "exit code is 1 when the run failed (diverged, singular, saturated).",
     )
-    _add_debug(sim, argparse.SUPPRESS)
     sim.add_argument(
         "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
     )
@@ -367,7 +529,11 @@ def _parser() -> argparse.ArgumentParser:
     start = sim.add_mutually_exclusive_group()
     start.add_argument("--start", nargs="+", type=float, metavar="Y", help="start output y(0)")
     start.add_argument(
-        "--q0", nargs="+", type=float, metavar="Q", help="start joint angles [rad], one per joint"
+        "--q0",
+        nargs="+",
+        type=float,
+        metavar="Q",
+        help="start joint angles [rad], one per joint, inside the joint limits",
     )
     sim.add_argument(
         "--friction",
@@ -384,21 +550,31 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--sensor", choices=SENSORS, default="ideal", help="default: ideal")
     _add_sensor_options(sim)
     sim.add_argument("--out", metavar="RUN.npz", help="save the trajectory (also if stopped)")
-    sim.add_argument("--plot", metavar="RUN.png", help="save a figure of the outputs")
+    sim.add_argument(
+        "--plot",
+        metavar="RUN.png",
+        help="save a figure: outputs, |y_d - y| on a log scale, torques, observer error",
+    )
     sim.set_defaults(handler=_cmd_simulate)
 
+
+def _register_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     play = sub.add_parser("play", help="replay a saved run in meshcat, or as an HTML file")
-    _add_debug(play, argparse.SUPPRESS)
     play.add_argument("file", metavar="RUN.npz", help="a trajectory written by opfric")
     play.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML player")
     play.add_argument("--speed", type=float, default=1.0, help="playback rate (default 1)")
     play.set_defaults(handler=_cmd_play)
 
+
+def _register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     bench = sub.add_parser("bench", help="time the control loop")
-    _add_debug(bench, argparse.SUPPRESS)
     bench.add_argument("--json", metavar="OUT.json", help="also write the results as JSON")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
     bench.set_defaults(handler=_cmd_bench)
+
+
+def _register_study(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from .experiments.scenario import SENSORS
 
     study = sub.add_parser(
         "study",
@@ -418,7 +594,35 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--plot", metavar="OUT.png", help="box plot of the errors")
     study.add_argument("--json", action="store_true", help="print the summary as JSON")
     study.set_defaults(handler=_cmd_study)
+
+
+#: the subcommands, in the order ``opfric --help`` lists them
+REGISTRARS: tuple[Registrar, ...] = (
+    _register_reproduce,
+    _register_simulate,
+    _register_play,
+    _register_bench,
+    _register_study,
+)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="opfric",
+        description="End-effector pose regulation with Dahl friction compensation.",
+        epilog="Exit codes: 0 done, 1 the run failed, 2 bad input or usage, 130 interrupted.",
+    )
+    _add_debug(parser, False)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for register in REGISTRARS:
+        register(sub)
+    for command in sub.choices.values():
+        if "--debug" not in command._option_string_actions:
+            _add_debug(command, argparse.SUPPRESS)  # after the subcommand too
     return parser
+
+
+# --- main --------------------------------------------------------------------------------
 
 
 def _show_warning(
@@ -432,37 +636,60 @@ def _show_warning(
     _err(f"warning: {message}")
 
 
+def _report(kind: str, exc: BaseException) -> None:
+    """One line ``opfric: KIND: message``, then the notes added to the error."""
+    _err(f"{kind}: {exc}")
+    for note in getattr(exc, "__notes__", ()):
+        _err(str(note))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (2 for bad input, with a one-line message)."""
+    """Entry point; returns the exit code.
+
+    0 done; 1 the run failed (a :class:`~opfric.exceptions.SimulationError`, a handler's
+    own verdict, or a result the run could not write); 2 bad input or usage (any other
+    :class:`~opfric.exceptions.OpfricError`, or argparse's usage errors), one line on
+    stderr; 130 interrupted. ``--debug`` raises the error instead, with its traceback.
+    """
     parser = _parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
-        return exc.code if isinstance(exc.code, int) else EXIT_ERROR
-    handler: Callable[[argparse.Namespace], int] = args.handler
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    handler: Callable[[argparse.Namespace], int | None] = args.handler
     try:
         with warnings.catch_warnings():
+            warnings.simplefilter("always")  # every warning of every run, once each
             warnings.showwarning = _show_warning
-            return handler(args)
+            code = handler(args)
+            return EXIT_OK if code is None else code
+    except SimulationInterruptedError as exc:
+        if args.debug:
+            raise
+        _report("interrupted", exc)
+        return EXIT_INTERRUPTED
     except SimulationError as exc:
         if args.debug:
             raise
-        saved = getattr(args, "out", None) if args.command == "simulate" else None
-        if isinstance(exc, SimulationInterruptedError):
-            _err(f"interrupted: {exc}")
-        else:
-            _err(f"error: {exc}")
-        if saved and exc.trajectory is not None:
-            _err(f"the {len(exc.trajectory)} samples computed are saved in {saved}")
-        return EXIT_INTERRUPTED if isinstance(exc, SimulationInterruptedError) else EXIT_ERROR
+        _report("error", exc)
+        return EXIT_FAILED
     except OpfricError as exc:
         if args.debug:
             raise
-        _err(f"error: {exc}")
-        return EXIT_ERROR
+        _report("error", exc)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         _err("interrupted")
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug of opfric: say so in one line, keep the exit code honest
+        if args.debug:
+            raise
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        _err(
+            f"internal error: {type(exc).__name__}: {exc} (at {Path(where.filename).name}:"
+            f"{where.lineno}; this is a bug of opfric: rerun with --debug for the traceback)"
+        )
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":  # pragma: no cover
