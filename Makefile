@@ -6,13 +6,25 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo test lint bench figures clean
 
+# The install says what it does while it does it: one line per step, then pip's own
+# lines (what it collects and installs). It runs once; later `make test` runs go
+# straight to the checks.
+PIP := $(BIN)/python -m pip --disable-pip-version-check
+PIP_SHOW := --progress-bar on --no-color
+
 $(BIN)/python:
+	@echo "make: creating the virtual environment $(VENV)/ with $(PYTHON)"
 	$(PYTHON) -m venv $(VENV)
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	touch $(STAMP)
+	@echo "make: [1/2] upgrading pip in $(VENV)/"
+	$(PIP) install $(PIP_SHOW) --upgrade pip
+	@echo "make: [2/2] installing opfric (editable) with its dependencies (pin, numba, numpy,"
+	@echo "      scipy, matplotlib, meshcat, example-robot-data) and its dev tools (pytest,"
+	@echo "      hypothesis, ruff, mypy): a minute or two the first time"
+	$(PIP) install $(PIP_SHOW) -e ".[dev]"
+	@touch $(STAMP)
+	@echo "make: installed; now running the target"
 
 demo: $(STAMP)
 	$(BIN)/opfric reproduce --out out
