@@ -95,6 +95,12 @@ def _simulate(case, **changes):
         ({"check_singularity": 1}, WrongTypeError, r"check_singularity must be a bool"),
         ({"out": 3}, WrongTypeError, r"out must be a file path \(str or pathlib.Path\); got int 3"),
         ({"integrator": "euler"}, opfric.exceptions.ChoiceError, r"unknown integrator 'euler'"),
+        (
+            {"integrator": np.zeros(3)},
+            WrongTypeError,
+            r"integrator must be a str, one of 'splitting'",
+        ),
+        ({"backend": None}, WrongTypeError, r"backend must be a str, one of 'auto'"),
     ],
 )
 def test_bad_arguments_are_refused_with_what_would_work(case, changes, error, message):

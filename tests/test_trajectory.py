@@ -305,3 +305,13 @@ def test_dataclasses_replace_checks_too():
     traj = _traj()
     with pytest.raises(ShapeError, match="y has shape"):
         dataclasses.replace(traj, y=np.zeros((3, 2)))
+
+
+def test_paths_of_the_wrong_type(tmp_path):
+    with pytest.raises(WrongTypeError, match="path must be a file path"):
+        opfric.Trajectory.load(None)
+    with pytest.raises(WrongTypeError, match="the trajectory path must be a file path"):
+        _traj().save(None)
+    path = _traj().save(tmp_path / "run.npz")
+    with pytest.raises(GainError, match="max_bytes must be a positive whole number of bytes"):
+        opfric.Trajectory.load(path, max_bytes=0)

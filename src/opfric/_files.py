@@ -18,7 +18,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .exceptions import OutputPathError
+from .exceptions import OutputPathError, WrongTypeError
 
 __all__ = ["atomic_path", "check_output_path", "write_bytes", "write_text"]
 
@@ -34,10 +34,13 @@ def check_output_path(path: str | Path, *, what: str = "output") -> Path:
         ``path`` as a :class:`~pathlib.Path`.
 
     Raises:
+        WrongTypeError: ``path`` is not a str or a path.
         OutputPathError: the path is a folder or not a regular file (a device such as
             ``/dev/full``), its folder cannot be created, or a file cannot be created in it
             (read-only, no such device, ...).
     """
+    if not isinstance(path, str | os.PathLike):
+        raise WrongTypeError(f"the {what} path", path, "file path (str or pathlib.Path)")
     p = Path(path)
     if p.name in ("", ".", ".."):
         raise OutputPathError(str(path), f"the {what} path names no file")

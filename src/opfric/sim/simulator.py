@@ -347,6 +347,8 @@ def simulate(
     duration = positive_number("duration", duration)
     substeps = substep_count(substeps)
     max_speed = positive_number("max_speed", max_speed)
+    instance("integrator", integrator, str, f"str, one of {', '.join(map(repr, INTEGRATORS))}")
+    instance("backend", backend, str, f"str, one of {', '.join(map(repr, BACKENDS))}")
     torque_limit = flag("torque_limit", torque_limit)
     check_singularity = flag("check_singularity", check_singularity)
     if out is not None:

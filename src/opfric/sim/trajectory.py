@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -24,6 +25,7 @@ import numpy as np
 from .._files import atomic_path
 from .._validation import FloatArray
 from ..exceptions import (
+    GainError,
     InvalidInputError,
     NonFiniteError,
     ShapeError,
@@ -283,7 +285,12 @@ class Trajectory:
         Raises:
             TrajectoryFileError: missing, corrupt, too large, or not an opfric trajectory;
                 the message names the path and the defect.
+            WrongTypeError: ``path`` is not a str or a path.
         """
+        if not isinstance(path, str | os.PathLike):
+            raise WrongTypeError("path", path, "file path (str or pathlib.Path)")
+        if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes <= 0:
+            raise GainError("max_bytes", max_bytes, "a positive whole number of bytes")
         p = Path(path)
         if not p.is_file():
             raise TrajectoryFileError(str(p), "no such file")
