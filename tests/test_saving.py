@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 import warnings
 from pathlib import Path
 
@@ -177,3 +178,15 @@ def test_a_run_that_saves_issues_no_warning(pelican, tmp_path):
         warnings.simplefilter("error")
         traj = _run(pelican, duration=0.02, out=tmp_path / "a" / "run.npz")
     _assert_is(tmp_path / "a" / "run.npz", traj)
+
+
+def test_saved_files_get_the_permissions_of_a_plain_open(pelican, tmp_path):
+    """Not the private 0o600 of a temporary file: a run or a figure is meant to be read."""
+    plain = tmp_path / "plain"
+    plain.write_bytes(b"")
+    traj = _run(pelican, duration=0.002)
+    path = traj.save(tmp_path / "run.npz")
+    assert stat.S_IMODE(path.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+    path.chmod(0o640)
+    traj.save(path)  # a file replaced keeps its mode
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640

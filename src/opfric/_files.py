@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import secrets
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -77,19 +79,21 @@ def atomic_path(path: str | Path, *, what: str = "output") -> Iterator[Path]:
     """A temporary path beside ``path``, renamed onto it when the block ends cleanly.
 
     Write the file at the yielded path; if the block raises (or is interrupted), the
-    temporary file is removed and ``path`` keeps its old content.
+    temporary file is removed and ``path`` keeps its old content. The new file gets the
+    permissions of the file it replaces, or those a plain ``open()`` would give it
+    (``0o666`` less the umask), not the private ``0o600`` of a temporary file.
 
     Raises:
         OutputPathError: the folder cannot be written, or writing or renaming failed
             (``ENOSPC``, ``EIO``, ...); the message names the target.
     """
     target = check_output_path(path, what=what)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = _new_temporary(target)
     try:
         yield tmp
         _fsync(tmp)
+        with contextlib.suppress(FileNotFoundError):
+            os.chmod(tmp, stat.S_IMODE(os.stat(target).st_mode))  # keep the old file's mode
         os.replace(tmp, target)
     except OSError as exc:
         raise OutputPathError(
@@ -98,6 +102,24 @@ def atomic_path(path: str | Path, *, what: str = "output") -> Iterator[Path]:
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
+
+
+def _new_temporary(target: Path) -> Path:
+    """An empty file beside ``target`` with a fresh name, created as ``open()`` would
+    (mode ``0o666`` less the umask)."""
+    for _ in range(100):
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputPathError(
+                str(target), f"cannot write in {str(target.parent)!r}: {exc.strerror or exc}"
+            ) from None
+        os.close(fd)
+        return tmp
+    raise OutputPathError(str(target), "no free temporary name beside it")  # pragma: no cover
 
 
 def _fsync(path: Path) -> None:
