@@ -183,8 +183,13 @@ class _RunFiles:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ._files import write_text
-    from .experiments import SENSORS, format_table, paper_scenario, results_json
-    from .experiments.paper import iter_paper_experiments
+    from .experiments import (
+        SENSORS,
+        format_table,
+        paper_scenario,
+        results_json,
+        run_paper_experiments,
+    )
     from .experiments.report import velocity_description, verdict
     from .experiments.scenario import COMPENSATIONS
     from .viz.plots import save_figure, summary_figure
@@ -198,12 +203,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenario = paper_scenario(duration=args.duration)
         if "encoder" in sensors:
             scenario.sensor("encoder", **options)  # a bad --cutoff fails now, not at run 5
-        runs = iter_paper_experiments(
-            scenario=scenario,
-            sensors=sensors,
-            progress=lambda line: print(line, file=sys.stderr, flush=True),
-            **options,
-        )
     total = len(sensors) * len(COMPENSATIONS)
     if "encoder" in sensors:
         print(
@@ -212,11 +211,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         )
     files = _RunFiles(scenario, out, data=not args.no_data)
     results: list[ExperimentResult] = []
+
+    def finished(r: ExperimentResult) -> None:
+        files.write(r)
+        results.append(r)
+
     stopped: BaseException | None = None
     try:
-        for r in runs:
-            files.write(r)
-            results.append(r)
+        run_paper_experiments(
+            scenario=scenario,
+            sensors=sensors,
+            progress=lambda line: print(line, file=sys.stderr, flush=True),
+            on_result=finished,
+            **options,
+        )
     except (KeyboardInterrupt, SimulationError) as exc:
         stopped = exc  # keep what is finished, then say so
     if results:

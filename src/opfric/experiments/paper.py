@@ -13,7 +13,7 @@ from the quantised angle (backward difference by default).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -199,78 +199,6 @@ def observer_check(
     )
 
 
-def iter_paper_experiments(
-    *,
-    sensors: Sequence[str] = SENSORS,
-    compensations: Sequence[str] = COMPENSATIONS,
-    duration: float | None = None,
-    velocity: str = "backward",
-    cutoff_hz: float = CUTOFF_HZ,
-    scenario: Scenario | None = None,
-    observer_checks: bool = True,
-    progress: Callable[[str], None] | None = None,
-) -> Iterator[ExperimentResult]:
-    """The runs of :func:`run_paper_experiments`, each yielded as soon as it is done, so
-    that a caller keeps (and can save) every finished run when a later one is
-    interrupted. The arguments are checked before the first run starts."""
-    for s in sensors:
-        if s not in SENSORS:
-            raise ChoiceError("sensor", s, SENSORS)
-    for c in compensations:
-        if c not in COMPENSATIONS:
-            raise ChoiceError("compensation", c, COMPENSATIONS)
-    scen = scenario if scenario is not None else paper_scenario(duration=duration)
-    return _runs(
-        scen,
-        plan=[(s, c) for s in sensors for c in compensations],
-        duration=scen.duration if duration is None else duration,
-        velocity=velocity,
-        cutoff_hz=cutoff_hz,
-        observer_checks=observer_checks,
-        progress=progress,
-    )
-
-
-def _runs(
-    scen: Scenario,
-    *,
-    plan: list[tuple[str, str]],
-    duration: float,
-    velocity: str,
-    cutoff_hz: float,
-    observer_checks: bool,
-    progress: Callable[[str], None] | None,
-) -> Iterator[ExperimentResult]:
-    reported = reported_results(scen)
-    for i, (sensor, comp) in enumerate(plan, start=1):
-        if progress is not None:
-            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
-        start = time.perf_counter()
-        traj = scen.run(
-            comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=duration
-        )
-        v_est = None
-        if sensor != "ideal":
-            v_est = measured_velocity(
-                scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
-            )
-        check = None
-        if comp == "dahl" and observer_checks:
-            check = observer_check(
-                scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, reference=traj
-            )
-        yield ExperimentResult(
-            compensation=comp,
-            sensor=sensor,
-            trajectory=traj,
-            metrics=traj.metrics(window=1.0),
-            diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
-            reported=reported.get(comp),
-            observer_check=check,
-            seconds=time.perf_counter() - start,
-        )
-
-
 def run_paper_experiments(
     *,
     sensors: Sequence[str] = SENSORS,
@@ -281,6 +209,7 @@ def run_paper_experiments(
     scenario: Scenario | None = None,
     observer_checks: bool = True,
     progress: Callable[[str], None] | None = None,
+    on_result: Callable[[ExperimentResult], None] | None = None,
 ) -> list[ExperimentResult]:
     """Run the paper's experiment for every sensor and compensation.
 
@@ -293,24 +222,54 @@ def run_paper_experiments(
         scenario: the scenario (default: :func:`paper_scenario`).
         observer_checks: add an :class:`ObserverCheck` to the Dahl runs.
         progress: called with one line (``"[3/8] coulomb / ideal ..."``) before each run.
+        on_result: called with each run as soon as it is done, so that a caller keeps
+            (and can save) every finished run when a later one fails or is interrupted.
 
     Returns:
         One :class:`ExperimentResult` per (sensor, compensation), sensors outermost.
 
     Raises:
-        ChoiceError: an unknown sensor or compensation.
+        ChoiceError: an unknown sensor or compensation (before any run).
         SimulationError: a run stopped early (``SimulationInterruptedError`` on Ctrl-C);
-            :func:`iter_paper_experiments` gives the runs finished before it.
+            the runs before it have been given to ``on_result``.
     """
-    return list(
-        iter_paper_experiments(
-            sensors=sensors,
-            compensations=compensations,
-            duration=duration,
-            velocity=velocity,
-            cutoff_hz=cutoff_hz,
-            scenario=scenario,
-            observer_checks=observer_checks,
-            progress=progress,
+    for s in sensors:
+        if s not in SENSORS:
+            raise ChoiceError("sensor", s, SENSORS)
+    for c in compensations:
+        if c not in COMPENSATIONS:
+            raise ChoiceError("compensation", c, COMPENSATIONS)
+    scen = scenario if scenario is not None else paper_scenario(duration=duration)
+    dur = scen.duration if duration is None else duration
+    reported = reported_results(scen)
+    plan = [(s, c) for s in sensors for c in compensations]
+    results = []
+    for i, (sensor, comp) in enumerate(plan, start=1):
+        if progress is not None:
+            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
+        start = time.perf_counter()
+        traj = scen.run(comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=dur)
+        v_est = None
+        if sensor != "ideal":
+            v_est = measured_velocity(
+                scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
+            )
+        check = None
+        if comp == "dahl" and observer_checks:
+            check = observer_check(
+                scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, reference=traj
+            )
+        result = ExperimentResult(
+            compensation=comp,
+            sensor=sensor,
+            trajectory=traj,
+            metrics=traj.metrics(window=1.0),
+            diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
+            reported=reported.get(comp),
+            observer_check=check,
+            seconds=time.perf_counter() - start,
         )
-    )
+        results.append(result)
+        if on_result is not None:
+            on_result(result)
+    return results
