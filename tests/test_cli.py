@@ -562,3 +562,30 @@ def test_reproduce_interrupted_keeps_the_finished_runs(tmp_path, monkeypatch):
     table = (tmp_path / "table.txt").read_text()
     assert "plain law" in table and "(18) viscous" in table and "(17)" not in table
     assert table.strip() in stdout
+
+
+def test_sigint_during_reproduce_keeps_the_finished_runs(tmp_path):
+    """The real thing: ``opfric reproduce`` in a process of its own, SIGINT while the
+    third run computes."""
+    import signal
+    import subprocess
+
+    argv = [sys.executable, "-c", "import sys; from opfric.cli import main; sys.exit(main())"]
+    argv += ["reproduce", "--sensor", "ideal", "--duration", "3", "--no-data"]
+    proc = subprocess.Popen(
+        [*argv, "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stderr is not None
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if line.startswith("[3/4]"):  # printed as the third run starts
+            proc.send_signal(signal.SIGINT)
+            break
+    rest_out, rest_err = proc.communicate(timeout=120)
+    stderr = "".join(lines) + rest_err
+    assert proc.returncode == 130, stderr
+    assert "interrupted during run 3 of 4: the 2 finished runs of 4 are written" in stderr
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["none_ideal.png", "summary.png", "viscous_ideal.png"]
+    assert "plain law" in rest_out and "(17)" not in rest_out  # the table so far
