@@ -823,7 +823,7 @@ def test_a_run_without_a_task_description(ur5, pelican, ur5_run):
     bare = dataclasses.replace(ur5_run, settings={})
     task = targets.run_task(ur5, bare)
     assert isinstance(task, opfric.PoseTask) and task.orientation == "rpy"
-    two = dataclasses.replace(bare, y_desired=ur5_run.y_desired[:, :2])
+    two = dataclasses.replace(bare, y=ur5_run.y[:, :2], y_desired=ur5_run.y_desired[:, :2])
     assert targets.run_task(ur5, two) is None  # no 2-output task on a 6-joint arm
     foreign = dataclasses.replace(ur5_run, settings={"task": "MyTask(gain=2)"})
     assert targets.run_task(ur5, foreign) is None
