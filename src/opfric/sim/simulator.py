@@ -327,8 +327,8 @@ def simulate(
         same.
 
     Raises:
-        InvalidInputError: a bad argument (the message names it and what would work);
-            ``OutputPathError`` when ``out`` cannot be written.
+        InvalidInputError: a bad argument (the message names it and what would work).
+        OutputPathError: ``out`` cannot be written (checked before the run).
         SimulationError: the run stopped early (divergence, singularity, interruption);
             ``error.trajectory`` holds every sample computed until then, also saved to
             ``out`` if given; if that save failed, ``error.save_error`` says why (the
