@@ -17,6 +17,7 @@ from .control import (
     ViscousCoulombCompensation,
     certificate,
 )
+from .design import design_controller
 from .exceptions import OpfricError
 from .friction import (
     DahlFriction,
@@ -55,6 +56,7 @@ __all__ = [
     "ViscousCoulombFriction",
     "ViscousFriction",
     "certificate",
+    "design_controller",
     "load_robot",
     "simulate",
 ]

@@ -223,6 +223,38 @@ class InverseKinematicsError(OpfricError):
         )
 
 
+# --- design -----------------------------------------------------------------------------
+
+
+class DesignError(InvalidInputError):
+    """No gains meet the design rules as asked (a move, a bandwidth or an observer rate out
+    of reach, an arm that cannot hold itself); the message names the value and one that
+    would work."""
+
+
+class SamplePeriodError(DesignError):
+    """The sample period is too long for the arm's friction or for the asked observer rate.
+
+    Attributes:
+        dt: the sample period given [s].
+        dt_ok: the longest sample period that would work [s].
+    """
+
+    def __init__(self, dt: float, dt_ok: float, reason: str) -> None:
+        self.dt = dt
+        self.dt_ok = dt_ok
+        super().__init__(f"dt = {dt:.3g} s is too long: {reason}; dt = {dt_ok:.3g} s would work")
+
+
+class GainsFileError(OpfricError):
+    """A gains file is missing, corrupt, or not written by opfric."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot read gains file {path!r}: {reason}")
+
+
 # --- simulation and files ---------------------------------------------------------------
 
 
