@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from ._files import check_output_path
+from .design.commands import register as register_design
 from .exceptions import (
     FrameNotFoundError,
     InvalidInputError,
@@ -611,6 +612,7 @@ REGISTRARS: tuple[Registrar, ...] = (
     _register_play,
     _register_bench,
     _register_study,
+    register_design,
 )
 
 

@@ -1,0 +1,195 @@
+"""``opfric design``: gains for an arm from its inertia, effort limits, friction and dt.
+
+    opfric design --robot R [--tip F] [--lock J[=V]] [--task position:xz|pose:rpy|pose:rotvec]
+                  [--friction-file F] [--dt 1e-3] [--move 0.05] [--bandwidth W]
+                  [--damping Z] [--observer-rate R] [--json] [--out gains.toml]
+
+Prints the design's report (on stderr with ``--json``, which prints the design as one JSON
+object on stdout) and writes the gains file ``--out``. A design that cannot be made as
+asked (a ``dt`` too long, a bandwidth past its limits, ...) is bad input: exit code 2 with
+a message naming the value that would work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from importlib import import_module
+from pathlib import Path
+from typing import Any
+
+from .._files import check_output_path
+from ..exceptions import ChoiceError, InvalidInputError, ShapeError
+from ..friction import DahlFriction, FrictionModel
+from ..robot import Robot
+from ..tasks import PoseTask, PositionTask, Task
+from .design import design_controller
+
+__all__ = ["TASK_FORMS", "parse_task", "register"]
+
+#: the forms of ``--task``
+TASK_FORMS = ("position:AXES (e.g. position:xz)", "pose:rpy", "pose:rotvec")
+
+
+def parse_task(robot: Robot, spec: str) -> Task:
+    """The task ``position:AXES``, ``pose:rpy`` or ``pose:rotvec`` of ``robot``.
+
+    Raises:
+        ChoiceError: another form.
+    """
+    kind, _, option = spec.partition(":")
+    if kind == "position" and option:
+        return PositionTask(robot, axes=option)
+    if kind == "pose" and option in ("rpy", "rotvec"):
+        return PoseTask(robot, orientation=option)
+    raise ChoiceError("--task", spec, TASK_FORMS)
+
+
+def _default_task(robot: Robot) -> Task:
+    """The data file's task of a bundled robot, else the documented default."""
+    spec: dict[str, Any] = dict(robot.info.get("robot", {}))
+    if spec.get("task") == "position":
+        return PositionTask(robot, axes=str(spec.get("axes", "xyz")))
+    if spec.get("task") == "pose":
+        return PoseTask(robot, orientation=str(spec.get("orientation", "rpy")))
+    from ..experiments.defaults import default_task
+
+    return default_task(robot)
+
+
+def _read_friction_file(path: str, robot: Robot) -> FrictionModel:
+    """A friction file (``[friction] model, joints, sigma0, fc, fv``) for ``robot``.
+
+    Stands in for ``opfric.load_friction`` until the identification lands; it reads the
+    same layout.
+    """
+    try:
+        load_friction = import_module("opfric.identify.friction_file").load_friction
+    except (ImportError, AttributeError):
+        pass
+    else:
+        model: FrictionModel = load_friction(path)
+        return model
+    try:
+        with Path(path).open("rb") as f:
+            table = tomllib.load(f).get("friction")
+    except FileNotFoundError:
+        raise InvalidInputError(f"--friction-file {path!r}: no such file") from None
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"--friction-file {path!r}: not a TOML file ({exc})") from None
+    if not isinstance(table, dict):
+        raise InvalidInputError(f"--friction-file {path!r}: no [friction] table")
+    if table.get("model", "dahl") != "dahl":
+        raise ChoiceError(f"friction model in {path!r}", table.get("model"), ["dahl"])
+    joints = table.get("joints")
+    if joints is not None and list(joints) != robot.joint_names:
+        raise InvalidInputError(
+            f"--friction-file {path!r} is for the joints {joints}; robot {robot.name!r} has "
+            f"{robot.joint_names}"
+        )
+    missing = [key for key in ("sigma0", "fc", "fv") if key not in table]
+    if missing:
+        raise InvalidInputError(f"--friction-file {path!r}: [friction] has no {missing}")
+    friction = DahlFriction(sigma0=table["sigma0"], fc=table["fc"], fv=table["fv"])
+    if friction.n_joints != robot.nv:
+        raise ShapeError(f"friction in {path!r}", (friction.n_joints,), f"({robot.nv},)")
+    return friction
+
+
+def _default_friction(robot: Robot) -> tuple[FrictionModel, str]:
+    """The data file's friction of a bundled robot, else the documented default."""
+    data: dict[str, Any] = dict(robot.info.get("friction", {}))
+    if {"sigma0", "fc", "fv"} <= data.keys():
+        friction = DahlFriction(sigma0=data["sigma0"], fc=data["fc"], fv=data["fv"])
+        return friction, f"the friction of {robot.name!r}'s data file"
+    from ..experiments.defaults import default_friction
+
+    return default_friction(robot), "the documented default friction of opfric.experiments"
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    from ..cli import _locks
+    from ..robot import load_robot
+
+    if args.out:
+        check_output_path(args.out, what="gains file")
+    text = sys.stderr if args.json else sys.stdout
+    robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
+    task = parse_task(robot, args.task) if args.task else _default_task(robot)
+    if args.friction_file:
+        friction = _read_friction_file(args.friction_file, robot)
+    else:
+        friction, source = _default_friction(robot)
+        print(f"opfric: no --friction-file: designing with {source}", file=sys.stderr)
+    design = design_controller(
+        task,
+        friction,
+        dt=args.dt,
+        move=args.move,
+        bandwidth=args.bandwidth,
+        damping=args.damping,
+        observer_rate=args.observer_rate,
+    )
+    print(design.report(), file=text)
+    if args.out:
+        design.save(args.out)
+        print(f"wrote {args.out}", file=text)
+    if args.json:
+        print(json.dumps(design.as_dict()))
+    return 0
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``opfric design`` to the command line's subparsers; returns its parser."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "design",
+        help="gains from the arm's inertia, effort limits, friction and sample period",
+        description="Design Kp, Kv and the observer gain K0 of the Dahl-observer loop from "
+        "the arm's inertia over sampled configurations, its effort limits, its friction and "
+        "the sample period; print what decided each number, and save them (--out).",
+    )
+    parser.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
+    )
+    parser.add_argument(
+        "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
+    )
+    parser.add_argument("--tip", metavar="FRAME", help="end-effector frame")
+    parser.add_argument(
+        "--lock",
+        action="append",
+        metavar="JOINT[=VALUE]",
+        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
+    )
+    parser.add_argument(
+        "--task",
+        metavar="KIND:OPTION",
+        help="position:AXES (e.g. position:xz), pose:rpy or pose:rotvec (default: the data "
+        "file's, else pose:rpy for 6 joints, position for 2 or 3)",
+    )
+    parser.add_argument(
+        "--friction-file",
+        metavar="F.toml",
+        help="the controller's friction ([friction] model, joints, sigma0, fc, fv; default: "
+        "the data file's, else the documented default)",
+    )
+    parser.add_argument("--dt", type=float, default=1e-3, help="sample period [s] (1e-3)")
+    parser.add_argument(
+        "--move",
+        type=float,
+        metavar="M",
+        help="largest expected task error [m] (default: a tenth of the reach)",
+    )
+    parser.add_argument("--bandwidth", type=float, metavar="W", help="bandwidth [rad/s]")
+    parser.add_argument("--damping", type=float, default=1.0, help="damping ratio (1)")
+    parser.add_argument(
+        "--observer-rate", type=float, metavar="R", help="observer error decay [1/s]"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the design as JSON (the report to stderr)"
+    )
+    parser.add_argument("--out", metavar="GAINS.toml", help="write the gains file")
+    parser.set_defaults(handler=_cmd_design)
+    return parser
