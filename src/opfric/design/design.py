@@ -58,7 +58,7 @@ class Design:
         dt: the sample period [s].
         kp: the diagonal of Kp [1/s^2], one per output component, shape (dim,).
         kv: the diagonal of Kv [1/s], shape (dim,).
-        k0: the diagonal of the observer gain K0 [s rad/(kg m^2)], shape (nv,).
+        k0: the diagonal of the observer gain K0 [s] (``zhat = x - K0 qd`` of (9)), (nv,).
         bandwidth: the closed-loop bandwidth w [rad/s] (``Kp = w^2``, ``Kv = 2 zeta w``).
         damping: the damping ratio zeta of the task error.
         move: the task-space move the effort rule covers [m].
@@ -209,7 +209,7 @@ class Design:
             f"{self.sample_rate_bandwidth:.4g} rad/s)",
             f"  Kp             {_fmt(self.kp)} 1/s^2 ({self.decided_by['kp']})",
             f"  Kv             {_fmt(self.kv)} 1/s ({self.decided_by['kv']})",
-            f"  K0             {_fmt(self.k0)} s rad/(kg m^2)",
+            f"  K0             {_fmt(self.k0)} s",
             f"                 decided by {self.decided_by['k0']}",
             f"  observer rate  {self.observer_rate:.4g}/s at least (joint {names[slow]!r} at its "
             f"slowest sampled configuration); per joint {_fmt(self.joint_rates)}/s",

@@ -12,7 +12,7 @@
     dt = 0.001                    # [s]
     kp = [...]                    # diagonal of Kp [1/s^2], one per output component
     kv = [...]                    # diagonal of Kv [1/s]
-    k0 = [...]                    # diagonal of K0 [s rad/(kg m^2)], one per joint
+    k0 = [...]                    # diagonal of K0 [s], one per joint
 
     [design]                      # what the design achieves (for people; not read back)
     bandwidth = ...
@@ -51,7 +51,7 @@ class Gains:
     Attributes:
         kp: the diagonal of Kp [1/s^2], shape (dim,).
         kv: the diagonal of Kv [1/s], shape (dim,).
-        k0: the diagonal of K0 [s rad/(kg m^2)], shape (nv,).
+        k0: the diagonal of K0 [s], shape (nv,).
         dt: the sample period they were designed for [s].
         joints: the joint names of the arm they were designed for.
         robot: the name of that arm.
