@@ -186,6 +186,14 @@ def test_k0_puts_each_joint_at_its_margin_at_its_worst_sampled_configuration(ur5
     rates = per_sample / design.dt
     assert design.observer_rate == pytest.approx(rates.min(), rel=1e-12)
     np.testing.assert_allclose(design.joint_rates, rates.min(axis=0), rtol=1e-12)
+    # the slowest coupled mode at rest: the eigenvalues of K0 M^-1 Sigma0 themselves
+    sigma0 = design.friction.sigma0
+    modes = [
+        np.linalg.eigvals(np.diag(design.k0) @ np.linalg.inv(m) @ np.diag(sigma0)).real.min()
+        for m in design.workspace.mass_matrices
+    ]
+    assert design.rest_rate == pytest.approx(min(modes), rel=1e-9)
+    assert design.c2 <= design.rest_rate <= design.observer_rate
 
 
 def test_observer_rate_asked_is_met_at_every_sampled_configuration(ur5_case):

@@ -1,7 +1,8 @@
 """``design_controller``: gains that come from the arm, its friction and the sample period.
 
-The rules are those of :mod:`opfric.design.gains` (their reasons and formulas: "Design" in
-docs/theory.md), applied over the sampled workspace of :mod:`opfric.design.workspace`.
+The rules are those of :mod:`opfric.design.gains` (their reasons and formulas:
+docs/theory.md, 'Design'), applied over the sampled workspace of
+:mod:`opfric.design.workspace`.
 The result, a :class:`Design`, carries the gains, what they achieve, the discrete margins
 and the stability certificate over the sampled configurations (whatever the certificate
 says: it may not hold), which constraint decided each number, a text :meth:`~Design.report`
@@ -65,6 +66,9 @@ class Design:
         observer_rate: the slowest observer error decay ``K0_i (M^-1)_ii sigma0_i`` over
             joints and sampled configurations [1/s].
         joint_rates: that decay per joint at its slowest sampled configuration [1/s], (nv,).
+        rest_rate: the slowest mode of the observer error at rest over the sampled
+            configurations, ``lambda_min(K0 M^-1 Sigma0)`` [1/s] (at most
+            ``observer_rate``; the inertia couples the joints).
         effort_bandwidth: the largest bandwidth the effort rule allows [rad/s].
         sample_rate_bandwidth: the largest bandwidth the sample-rate rule allows [rad/s].
         presliding_modes: the largest presliding mode per joint over the sampled
@@ -96,6 +100,7 @@ class Design:
     move: float
     observer_rate: float
     joint_rates: FloatArray
+    rest_rate: float
     effort_bandwidth: float
     sample_rate_bandwidth: float
     presliding_modes: FloatArray
@@ -157,6 +162,7 @@ class Design:
             "reach": self.workspace.reach,
             "observer_rate": self.observer_rate,
             "joint_rates": self.joint_rates.tolist(),
+            "rest_rate": self.rest_rate,
             "effort_bandwidth": self.effort_bandwidth,
             "sample_rate_bandwidth": self.sample_rate_bandwidth,
             "tolerance": self.tolerance.tolist(),
@@ -211,8 +217,9 @@ class Design:
             f"  Kv             {_fmt(self.kv)} 1/s ({self.decided_by['kv']})",
             f"  K0             {_fmt(self.k0)} s",
             f"                 decided by {self.decided_by['k0']}",
-            f"  observer rate  {self.observer_rate:.4g}/s at least (joint {names[slow]!r} at its "
-            f"slowest sampled configuration); per joint {_fmt(self.joint_rates)}/s",
+            f"  observer rate  {self.observer_rate:.4g}/s at least per joint (joint "
+            f"{names[slow]!r} at its slowest sampled configuration); per joint "
+            f"{_fmt(self.joint_rates)}/s; slowest coupled mode at rest {self.rest_rate:.4g}/s",
             f"  tolerance      K0 Kv = {_fmt(self.tolerance, '.3g')}: the plant's Coulomb level "
             f"may be up to {float(self.tolerance.min()):.0%} below the model's",
             f"  margins        observer correction per sample at most "
@@ -266,8 +273,8 @@ def design_controller(
     every sampled configuration and that the sample rate can follow (or ``bandwidth`` if
     given, checked against both); ``Kp = w^2``, ``Kv = 2 damping w``. ``K0`` is the
     fastest observer the discrete margins allow, or the one giving ``observer_rate`` at
-    every sampled configuration. The rules: :mod:`opfric.design.gains` and "Design" in
-    docs/theory.md.
+    every sampled configuration. The rules: :mod:`opfric.design.gains` and
+    docs/theory.md, 'Design'.
 
     Args:
         task: the output y = h(q) (a :class:`~opfric.PositionTask` or
@@ -378,6 +385,7 @@ def design_controller(
         move=move,
         observer_rate=observer.rate,
         joint_rates=observer.joint_rates,
+        rest_rate=rules.rest_rate(ws, levels, observer.k0),
         effort_bandwidth=by_effort.value,
         sample_rate_bandwidth=by_rate.value,
         presliding_modes=rules.presliding_modes(ws, levels),

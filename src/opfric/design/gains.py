@@ -1,5 +1,5 @@
 """The rules that turn an arm's workspace, effort limits, friction and sample period into
-gains, each with the constraint that decided it (the formulas: "Design" in docs/theory.md).
+gains, each with the constraint that decided it (the formulas: docs/theory.md, 'Design').
 
 Task gains. Per output component, ``Kp = w^2`` and ``Kv = 2 zeta w``: the error of the
 resolved-acceleration loop (7) obeys ``e'' + Kv e' + Kp e = 0``, a second-order response
@@ -73,6 +73,7 @@ __all__ = [
     "output_weights",
     "period_limits",
     "presliding_modes",
+    "rest_rate",
     "sample_rate_bandwidth",
 ]
 
@@ -376,6 +377,20 @@ def observer_gains(
         reason = f"the observer rate {rate:.4g}/s asked, at every sampled configuration"
     joint_rates: FloatArray = k0 * low
     return ObserverChoice(k0, float(joint_rates.min()), joint_rates, reason)
+
+
+def rest_rate(workspace: Workspace, levels: FrictionLevels, k0: FloatArray) -> float:
+    """The slowest mode of the observer error at rest over the sampled configurations [1/s].
+
+    ``min_q lambda_min(S)``, ``S = D^(1/2) M^-1 D^(1/2)``, ``D = K0 Sigma0``, whose
+    eigenvalues are those of ``K0 M^-1 Sigma0``
+    (docs/theory.md, 'Proven rate and designed rate'). At most the per-joint rate
+    :attr:`ObserverChoice.rate`.
+    """
+    d_half = np.sqrt(k0 * levels.sigma0)  # (n,)
+    m_inv = np.linalg.inv(workspace.mass_matrices)  # (k, n, n)
+    s = d_half[None, :, None] * m_inv * d_half[None, None, :]
+    return float(np.linalg.eigvalsh(s).min())
 
 
 def check_tolerance(workspace: Workspace, observer: ObserverChoice, *, kv: float) -> FloatArray:
