@@ -12,6 +12,15 @@ friction and the sample period (:func:`design_controller`, ``opfric design``).
 from __future__ import annotations
 
 from .design import Design, default_design, design_controller
+from .gains_file import Gains, load_gains
 from .workspace import Workspace, sample_workspace
 
-__all__ = ["Design", "Workspace", "default_design", "design_controller", "sample_workspace"]
+__all__ = [
+    "Design",
+    "Gains",
+    "Workspace",
+    "default_design",
+    "design_controller",
+    "load_gains",
+    "sample_workspace",
+]
