@@ -486,7 +486,9 @@ def test_cli_design_friction_file_and_task(tmp_path, capsys):
     ("args", "match"),
     [
         (["--dt", "1e-3"], r"dt = 0.001 s is too long.*dt = .* s would work"),
-        (["--dt", "-1"], "dt must be a positive number"),
+        (["--dt", "-1"], "--dt must be a positive number"),
+        (["--damping", "0"], "--damping must be a positive number"),
+        (["--lock", "nope"], "--lock: joint .nope. not in the model"),
         (["--task", "joint:all"], "unknown --task 'joint:all'"),
         (["--friction-file", "missing.toml"], "no such file"),
         (["--bandwidth", "100", "--dt", "5e-4"], "bandwidth = 100 rad/s exceeds"),

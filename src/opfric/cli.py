@@ -1,4 +1,5 @@
-"""The ``opfric`` command line: ``reproduce``, ``simulate``, ``play``, ``bench``, ``study``.
+"""The ``opfric`` command line: ``reproduce``, ``simulate``, ``play``, ``bench``, ``study``,
+``design`` (:mod:`opfric.design.commands`).
 
     opfric reproduce [--out DIR] [--sensor ideal|encoder] [--json] [--duration S]
     opfric simulate --robot NAME_OR_URDF --compensation none|viscous|coulomb|dahl

@@ -7,7 +7,7 @@
 Prints the design's report (on stderr with ``--json``, which prints the design as one JSON
 object on stdout) and writes the gains file ``--out``. A design that cannot be made as
 asked (a ``dt`` too long, a bandwidth past its limits, ...) is bad input: exit code 2 with
-a message naming the value that would work.
+a message naming the value that would work (:func:`opfric.cli.main` maps the codes).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from importlib import import_module
 from pathlib import Path
 from typing import Any
 
-from .._files import check_output_path
 from ..exceptions import ChoiceError, InvalidInputError, ShapeError
 from ..friction import DahlFriction, FrictionModel
 from ..robot import Robot
@@ -109,29 +108,42 @@ def _default_friction(robot: Robot) -> tuple[FrictionModel, str]:
     return default_friction(robot), "the documented default friction of opfric.experiments"
 
 
+#: the API arguments ``opfric design`` sets, by the flag that sets them
+_FLAGS = {
+    "dt": "--dt",
+    "move": "--move",
+    "bandwidth": "--bandwidth",
+    "damping": "--damping",
+    "observer_rate": "--observer-rate",
+    "locked_joints": "--lock",
+    "tip": "--tip",
+}
+
+
 def _cmd_design(args: argparse.Namespace) -> int:
-    from ..cli import _locks
+    from ..cli import _locks, check_output, flags
     from ..robot import load_robot
 
     if args.out:
-        check_output_path(args.out, what="gains file")
+        check_output(args.out, "--out", what="gains file")
     text = sys.stderr if args.json else sys.stdout
-    robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
-    task = parse_task(robot, args.task) if args.task else _default_task(robot)
-    if args.friction_file:
-        friction = _read_friction_file(args.friction_file, robot)
-    else:
-        friction, source = _default_friction(robot)
-        print(f"opfric: no --friction-file: designing with {source}", file=sys.stderr)
-    design = design_controller(
-        task,
-        friction,
-        dt=args.dt,
-        move=args.move,
-        bandwidth=args.bandwidth,
-        damping=args.damping,
-        observer_rate=args.observer_rate,
-    )
+    with flags(_FLAGS):
+        robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
+        task = parse_task(robot, args.task) if args.task else _default_task(robot)
+        if args.friction_file:
+            friction = _read_friction_file(args.friction_file, robot)
+        else:
+            friction, source = _default_friction(robot)
+            print(f"opfric: no --friction-file: designing with {source}", file=sys.stderr)
+        design = design_controller(
+            task,
+            friction,
+            dt=args.dt,
+            move=args.move,
+            bandwidth=args.bandwidth,
+            damping=args.damping,
+            observer_rate=args.observer_rate,
+        )
     print(design.report(), file=text)
     if args.out:
         design.save(args.out)
@@ -141,17 +153,15 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``opfric design`` to the command line's subparsers; returns its parser."""
-    parser: argparse.ArgumentParser = subparsers.add_parser(
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``opfric design`` to the command line's subparsers (a registrar of
+    :data:`opfric.cli.REGISTRARS`)."""
+    parser = subparsers.add_parser(
         "design",
         help="gains from the arm's inertia, effort limits, friction and sample period",
         description="Design Kp, Kv and the observer gain K0 of the Dahl-observer loop from "
         "the arm's inertia over sampled configurations, its effort limits, its friction and "
         "the sample period; print what decided each number, and save them (--out).",
-    )
-    parser.add_argument(
-        "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
     )
     parser.add_argument(
         "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
@@ -192,4 +202,3 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", metavar="GAINS.toml", help="write the gains file")
     parser.set_defaults(handler=_cmd_design)
-    return parser
