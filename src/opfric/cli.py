@@ -413,37 +413,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return code if isinstance(code, int) else EXIT_OK
 
 
-def _cmd_study(args: argparse.Namespace) -> int:
-    from .experiments.paper import paper_scenario
-    from .experiments.study import format_study, mismatch_study, study_figure, summarise
-
-    scen = paper_scenario()
-    text = sys.stderr if args.json else sys.stdout
-    runs = mismatch_study(
-        scen,
-        runs=args.runs,
-        spread=args.spread,
-        sensor=args.sensor,
-        seed=args.seed,
-        duration=args.duration,
-        progress=lambda line: print(line, file=sys.stderr, flush=True),
-    )
-    summaries = summarise(runs)
-    print(format_study(summaries, spread=args.spread, sensor=args.sensor), file=text)
-    if args.plot:
-        from .viz.plots import save_figure
-
-        title = (
-            f"Pelican, {len(runs) // len(summaries)} plants, friction spread {args.spread:g}, "
-            f"{args.sensor} sensor, {args.duration or scen.duration:g} s"
-        )
-        save_figure(study_figure(runs, title=title), args.plot)
-        print(f"wrote {args.plot}", file=text)
-    if args.json:
-        print(json.dumps({"summary": [s.as_dict() for s in summaries]}))
-    return EXIT_OK
-
-
 # --- the parser --------------------------------------------------------------------------
 
 
@@ -584,26 +553,9 @@ def _register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def _register_study(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from .experiments.scenario import SENSORS
+    from .experiments.study_cli import register
 
-    study = sub.add_parser(
-        "study",
-        help="many runs of the paper's experiment with the plant's friction mismatched",
-        description="Draw the plant's Dahl parameters around the nominal ones (each scaled "
-        "by exp(spread N(0,1)), seeded), run every law on each plant, and print the "
-        "distribution of the steady-state error.",
-    )
-    _add_debug(study, argparse.SUPPRESS)
-    study.add_argument("--runs", type=int, default=20, help="plants to draw (default 20)")
-    study.add_argument(
-        "--spread", type=float, default=0.3, help="std of the log of each factor (default 0.3)"
-    )
-    study.add_argument("--sensor", choices=SENSORS, default="ideal")
-    study.add_argument("--seed", type=int, default=0)
-    study.add_argument("--duration", type=float, help="simulated time per run [s]")
-    study.add_argument("--plot", metavar="OUT.png", help="box plot of the errors")
-    study.add_argument("--json", action="store_true", help="print the summary as JSON")
-    study.set_defaults(handler=_cmd_study)
+    register(sub)
 
 
 #: the subcommands, in the order ``opfric --help`` lists them

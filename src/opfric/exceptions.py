@@ -305,6 +305,34 @@ class TrajectoryFileError(OpfricError):
         super().__init__(f"cannot read trajectory file {path!r}: {reason}")
 
 
+class StudyFileError(OpfricError):
+    """A study's results file is corrupt, or was made by another program or format."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot resume the study in {path!r}: {reason}")
+
+
+class StudySettingsError(StudyFileError):
+    """A study's results file was made with other settings than the ones given now."""
+
+    def __init__(self, path: str, differences: dict[str, tuple[Any, Any]]) -> None:
+        self.differences = differences
+        listed = "; ".join(
+            f"{key} {old!r} in the file, {new!r} now" for key, (old, new) in differences.items()
+        )
+        super().__init__(
+            path,
+            f"it was made with other settings ({listed}); rerun with those settings to "
+            "finish it, or give another --out (out= in the API) for a new study",
+        )
+
+
+class ClusterError(OpfricError):
+    """A Dask cluster cannot be started or reached, or lost the work it was given."""
+
+
 # --- warnings -----------------------------------------------------------------------------
 
 

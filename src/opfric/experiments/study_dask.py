@@ -1,0 +1,193 @@
+"""Where a study runs: a Dask ``LocalCluster`` of worker processes, or a running cluster.
+
+:func:`study_client` gives a ``distributed.Client``: the caller's, one connected to a
+running scheduler (``dask scheduler`` and ``dask worker`` processes started by the user),
+or a ``LocalCluster`` of ``N`` single-threaded worker processes bound to 127.0.0.1 with
+no dashboard, closed at the end. :func:`compute` submits the tasks in one batch and yields
+their results as they finish; Dask reruns a task whose worker died or failed it
+(``retries``), and a task that still fails is reported, not fatal. On an interrupt (or
+any exit) the unfinished tasks are cancelled.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import re
+import signal
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from ..exceptions import ClusterError, GainError, InvalidInputError, WrongTypeError
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+__all__ = ["CONNECT_TIMEOUT", "compute", "default_workers", "study_client"]
+
+#: how long to wait for a scheduler to answer, and for its first worker [s]
+CONNECT_TIMEOUT = 30.0
+
+_ADDRESS = re.compile(r"^(tcp|tls)://[^\s/:]+:\d+$")
+
+Item = TypeVar("Item", bound=tuple[Any, ...])
+
+
+def default_workers() -> int:
+    """The cores this process may run on (``--workers`` by default)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover (not Linux)
+        return os.cpu_count() or 1
+
+
+def _ignore_interrupts() -> None:
+    """Run in a local worker's main thread: Ctrl-C in the terminal reaches the worker
+    processes too; the client closes them, so they ignore it rather than die noisily."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _plugin() -> Any:
+    from distributed import WorkerPlugin
+
+    class IgnoreInterrupts(WorkerPlugin):  # type: ignore[misc]
+        name = "opfric-ignore-sigint"
+
+        def setup(self, worker: Any) -> None:
+            _ignore_interrupts()
+
+    return IgnoreInterrupts()
+
+
+def _check_workers(workers: Any) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise GainError("workers", workers, "a positive integer (worker processes)")
+    return workers
+
+
+@contextlib.contextmanager
+def study_client(
+    *,
+    client: Client | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    tasks: int | None = None,
+) -> Iterator[Client]:
+    """A Dask client for a study (give at most one of ``client``, ``workers``, ``scheduler``).
+
+    Args:
+        client: use this client (not closed at the end).
+        workers: start a ``LocalCluster`` of this many processes (default: the cores),
+            one thread each, on 127.0.0.1, no dashboard; never more than ``tasks``.
+        scheduler: connect to the scheduler at ``tcp://HOST:PORT`` instead.
+        tasks: how many tasks will run (caps the local workers).
+
+    Raises:
+        InvalidInputError: more than one of the three, or a malformed address.
+        ClusterError: the cluster cannot be started, or the scheduler does not answer or
+            has no worker within :data:`CONNECT_TIMEOUT`.
+    """
+    options = (("client", client), ("workers", workers), ("scheduler", scheduler))
+    given = [name for name, value in options if value is not None]
+    if len(given) > 1:
+        raise InvalidInputError(f"give one of {' and '.join(given)}: a study runs on one cluster")
+    if client is not None:
+        yield client
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if not isinstance(scheduler, str):
+            raise WrongTypeError("scheduler", scheduler, "address 'tcp://HOST:PORT' (a str)")
+        if not _ADDRESS.match(scheduler):
+            raise InvalidInputError(
+                f"scheduler address {scheduler!r}: expected tcp://HOST:PORT, e.g. "
+                "tcp://127.0.0.1:8786 (what `dask scheduler` prints)"
+            )
+        try:
+            remote = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(
+                f"no Dask scheduler answers at {scheduler} within {CONNECT_TIMEOUT:g} s "
+                f"({exc}); start one with `dask scheduler`, and workers with `dask worker "
+                f"{scheduler} --nthreads 1`"
+            ) from None
+        try:
+            try:
+                remote.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+            except TimeoutError:
+                raise ClusterError(
+                    f"the Dask scheduler at {scheduler} has no worker after "
+                    f"{CONNECT_TIMEOUT:g} s; start some with `dask worker {scheduler} "
+                    "--nthreads 1`"
+                ) from None
+            yield remote
+        finally:
+            remote.close()
+        return
+
+    n = default_workers() if workers is None else _check_workers(workers)
+    if tasks is not None:
+        n = max(1, min(n, tasks))
+    try:
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        raise ClusterError(f"cannot start a local Dask cluster of {n} workers: {exc}") from None
+    try:
+        local = Client(cluster)
+        try:
+            local.register_plugin(_plugin())
+            yield local
+        finally:
+            local.close()
+    finally:
+        cluster.close()
+
+
+def compute(
+    client: Client,
+    func: Callable[..., Any],
+    spec: Any,
+    items: Sequence[Item],
+    *,
+    key: str,
+    retries: int = 2,
+) -> Iterator[tuple[Item, Any, str]]:
+    """Run ``func(spec, *item)`` for every item on ``client``; yield as each finishes.
+
+    Yields:
+        ``(item, result, "")``, or ``(item, None, why)`` for a task that failed after its
+        retries (its exception, or its worker lost too often).
+
+    The tasks are named ``opfric-study-KEY-<item's first two fields>``; unfinished ones
+    are cancelled when the generator is closed (also by an exception in the caller).
+    """
+    from distributed import as_completed
+
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise GainError("retries", retries, "a non-negative integer")
+    keys = [f"opfric-study-{key}-{item[0]}-{item[1]}" for item in items]
+    by_key = dict(zip(keys, items, strict=True))
+    columns = list(zip(*items, strict=True))
+    futures = client.map(func, [spec] * len(items), *columns, key=keys, retries=retries, pure=False)
+    try:
+        for future in as_completed(futures):
+            item = by_key[future.key]
+            if future.status == "finished":
+                yield item, future.result(), ""
+            else:
+                exc = future.exception()
+                yield item, None, f"{type(exc).__name__}: {exc}"
+            future.release()
+    finally:
+        client.cancel(futures)
