@@ -23,6 +23,7 @@ def test_write_replaces_the_target_whole(tmp_path: Path) -> None:
 def test_a_failed_write_keeps_the_old_file(tmp_path: Path, interrupt: type) -> None:
     target = tmp_path / "a.txt"
     write_text(target, "good")
+
     def write_half() -> None:
         with atomic_path(target) as tmp:
             tmp.write_text("half")

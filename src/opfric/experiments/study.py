@@ -26,6 +26,7 @@ mismatch does not stop the Dahl law at a wrong pose; it slows its approach
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -175,7 +176,12 @@ class StudySpec:
             raise WrongTypeError("robot", self.robot, "robot name or URDF path (a str)")
         if self.tip is not None and not isinstance(self.tip, str):
             raise WrongTypeError("tip", self.tip, "frame name (a str)")
-        locks = tuple((str(n), None if v is None else float(v)) for n, v in self.locks)
+        try:
+            locks = tuple((str(n), None if v is None else float(v)) for n, v in self.locks)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                f"locks {self.locks!r}: expected (joint name, position or None) pairs"
+            ) from None
         object.__setattr__(self, "locks", locks)
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise GainError("runs", self.runs, "a positive integer")
@@ -579,9 +585,10 @@ def run_study(
             ``ClusterError`` when the cluster cannot be started or reached.
         KeyboardInterrupt: interrupted; every row finished before is in ``out``.
     """
-    from .study_dask import compute, study_client
+    from .study_dask import check_where, compute, study_client
 
     started = time.perf_counter()
+    check_where(client=client, workers=workers, scheduler=scheduler)
     scen = study_scenario(spec)  # bad robots, gains or friction fail here, not in a worker
     joints = list(scen.robot.joint_names)
     scales = draw_scales(scen.robot.nv, runs=spec.runs, spread=spec.spread, seed=spec.seed)
@@ -605,12 +612,15 @@ def run_study(
         report()
         if pending:
             args = [(run, law, _matrix(scales[run])) for run, law in pending]
-            with study_client(
-                client=client, workers=workers, scheduler=scheduler, tasks=len(pending)
-            ) as c:
-                for (run, law, _), row, why in compute(
-                    c, simulate_one, spec, args, key=spec.digest(), retries=retries
-                ):
+            with (
+                study_client(
+                    client=client, workers=workers, scheduler=scheduler, tasks=len(pending)
+                ) as c,
+                contextlib.closing(
+                    compute(c, simulate_one, spec, args, key=spec.digest(), retries=retries)
+                ) as results,
+            ):
+                for (run, law, _), row, why in results:
                     if row is None:
                         missing.append((run, law, why))
                         continue

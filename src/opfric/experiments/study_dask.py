@@ -15,9 +15,10 @@ import contextlib
 import logging
 import os
 import re
+import secrets
 import signal
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from ..exceptions import ClusterError, GainError, InvalidInputError, WrongTypeError
@@ -25,7 +26,7 @@ from ..exceptions import ClusterError, GainError, InvalidInputError, WrongTypeEr
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["CONNECT_TIMEOUT", "compute", "default_workers", "study_client"]
+__all__ = ["CONNECT_TIMEOUT", "check_where", "compute", "default_workers", "study_client"]
 
 #: how long to wait for a scheduler to answer, and for its first worker [s]
 CONNECT_TIMEOUT = 30.0
@@ -62,10 +63,31 @@ def _plugin() -> Any:
     return IgnoreInterrupts()
 
 
-def _check_workers(workers: Any) -> int:
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+def check_where(
+    *, client: Client | None = None, workers: int | None = None, scheduler: str | None = None
+) -> None:
+    """Check where a study is asked to run (at most one of the three, each well formed).
+
+    Raises:
+        InvalidInputError: more than one given, ``workers`` not a positive integer, or
+            ``scheduler`` not an address ``tcp://HOST:PORT``.
+    """
+    options = (("client", client), ("workers", workers), ("scheduler", scheduler))
+    given = [name for name, value in options if value is not None]
+    if len(given) > 1:
+        raise InvalidInputError(f"give one of {' and '.join(given)}: a study runs on one cluster")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise GainError("workers", workers, "a positive integer (worker processes)")
-    return workers
+    if scheduler is not None:
+        if not isinstance(scheduler, str):
+            raise WrongTypeError("scheduler", scheduler, "address 'tcp://HOST:PORT' (a str)")
+        if not _ADDRESS.match(scheduler):
+            raise InvalidInputError(
+                f"scheduler address {scheduler!r}: expected tcp://HOST:PORT, e.g. "
+                "tcp://127.0.0.1:8786 (what `dask scheduler` prints)"
+            )
 
 
 @contextlib.contextmanager
@@ -90,23 +112,13 @@ def study_client(
         ClusterError: the cluster cannot be started, or the scheduler does not answer or
             has no worker within :data:`CONNECT_TIMEOUT`.
     """
-    options = (("client", client), ("workers", workers), ("scheduler", scheduler))
-    given = [name for name, value in options if value is not None]
-    if len(given) > 1:
-        raise InvalidInputError(f"give one of {' and '.join(given)}: a study runs on one cluster")
+    check_where(client=client, workers=workers, scheduler=scheduler)
     if client is not None:
         yield client
         return
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        if not isinstance(scheduler, str):
-            raise WrongTypeError("scheduler", scheduler, "address 'tcp://HOST:PORT' (a str)")
-        if not _ADDRESS.match(scheduler):
-            raise InvalidInputError(
-                f"scheduler address {scheduler!r}: expected tcp://HOST:PORT, e.g. "
-                "tcp://127.0.0.1:8786 (what `dask scheduler` prints)"
-            )
         try:
             remote = Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError) as exc:
@@ -129,7 +141,7 @@ def study_client(
             remote.close()
         return
 
-    n = default_workers() if workers is None else _check_workers(workers)
+    n = default_workers() if workers is None else workers
     if tasks is not None:
         n = max(1, min(n, tasks))
     try:
@@ -139,6 +151,8 @@ def study_client(
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # the scheduler's HTTP server (health, metrics) on a free local port, not 8787
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
         )
     except (OSError, TimeoutError, RuntimeError) as exc:
@@ -162,21 +176,23 @@ def compute(
     *,
     key: str,
     retries: int = 2,
-) -> Iterator[tuple[Item, Any, str]]:
+) -> Generator[tuple[Item, Any, str], None, None]:
     """Run ``func(spec, *item)`` for every item on ``client``; yield as each finishes.
 
     Yields:
         ``(item, result, "")``, or ``(item, None, why)`` for a task that failed after its
         retries (its exception, or its worker lost too often).
 
-    The tasks are named ``opfric-study-KEY-<item's first two fields>``; unfinished ones
-    are cancelled when the generator is closed (also by an exception in the caller).
+    The tasks are named ``opfric-study-KEY-<item's first two fields>-<token>``; the
+    unfinished ones are cancelled when the generator is closed (close it, e.g. with
+    ``contextlib.closing``, when the caller stops early).
     """
     from distributed import as_completed
 
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise GainError("retries", retries, "a non-negative integer")
-    keys = [f"opfric-study-{key}-{item[0]}-{item[1]}" for item in items]
+    token = secrets.token_hex(4)  # a resubmission never meets the cancelled tasks' keys
+    keys = [f"opfric-study-{key}-{item[0]}-{item[1]}-{token}" for item in items]
     by_key = dict(zip(keys, items, strict=True))
     columns = list(zip(*items, strict=True))
     futures = client.map(func, [spec] * len(items), *columns, key=keys, retries=retries, pure=False)
@@ -185,9 +201,11 @@ def compute(
             item = by_key[future.key]
             if future.status == "finished":
                 yield item, future.result(), ""
-            else:
+            elif future.status == "error":
                 exc = future.exception()
                 yield item, None, f"{type(exc).__name__}: {exc}"
+            else:  # cancelled by another client, or lost with the scheduler
+                yield item, None, f"the task was {future.status}"
             future.release()
     finally:
         client.cancel(futures)

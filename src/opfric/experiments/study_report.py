@@ -115,7 +115,8 @@ def format_study(
 
 def study_figure(rows: Sequence[StudyRow], *, joints: Sequence[str], title: str) -> Figure:
     """The error distribution per law (top), and the error against each factor of each
-    joint (one panel per parameter and joint, one colour per law); log scales."""
+    joint (one panel per parameter and joint, one colour per law; the vertical line is
+    the controllers' value); errors on log scales."""
     from matplotlib.figure import Figure
 
     from .study import FACTOR_KINDS
@@ -161,9 +162,9 @@ def study_figure(rows: Sequence[StudyRow], *, joints: Sequence[str], title: str)
                     alpha=0.6,
                     label=law,
                 )
-            ax.set_xscale("log")
             ax.set_yscale("log")
             ax.axhline(WITHIN, color="grey", ls=":", lw=0.8)
+            ax.axvline(1.0, color="grey", ls="-", lw=0.5)  # the controllers' value
             ax.tick_params(labelsize=7)
             ax.set_xlabel(f"{kind} factor, {joint}", fontsize=8)
             if j == 0:
