@@ -51,6 +51,34 @@ def _ignore_interrupts() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[list[int]]:
+    """Hold a Ctrl-C that arrives while the local cluster starts, and raise it after.
+
+    Interrupting ``LocalCluster(...)`` halfway leaves a cluster that Dask can neither use
+    nor close (its exit handler then fails); a Ctrl-C meanwhile is recorded instead and
+    raised as ``KeyboardInterrupt`` once the cluster can be closed. Only with Python's
+    default SIGINT handler, in the main thread: a caller's own handler, or an ignored
+    SIGINT (a background job), is left as it is.
+    """
+    pressed: list[int] = []
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield pressed
+        return
+
+    def record(signum: int, frame: object) -> None:
+        pressed.append(signum)
+
+    signal.signal(signal.SIGINT, record)
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def _plugin() -> Any:
     from distributed import WorkerPlugin
 
@@ -144,20 +172,28 @@ def study_client(
     n = default_workers() if workers is None else workers
     if tasks is not None:
         n = max(1, min(n, tasks))
+    cluster: Any = None
     try:
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            # the scheduler's HTTP server (health, metrics) on a free local port, not 8787
-            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
-        )
-    except (OSError, TimeoutError, RuntimeError) as exc:
-        raise ClusterError(f"cannot start a local Dask cluster of {n} workers: {exc}") from None
-    try:
+        with _interrupts_deferred() as pressed:
+            try:
+                cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    # the scheduler's HTTP server (health, metrics) on a free port, not 8787
+                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                    silence_logs=logging.CRITICAL,  # a closing worker logs errors
+                )
+            except (OSError, TimeoutError, RuntimeError) as exc:
+                if pressed:  # the workers got the Ctrl-C too
+                    raise KeyboardInterrupt from None
+                raise ClusterError(
+                    f"cannot start a local Dask cluster of {n} workers: {exc}"
+                ) from None
+        if pressed:
+            raise KeyboardInterrupt
         local = Client(cluster)
         try:
             local.register_plugin(_plugin())
@@ -165,7 +201,8 @@ def study_client(
         finally:
             local.close()
     finally:
-        cluster.close()
+        if cluster is not None:  # also after a Ctrl-C held while it started
+            cluster.close()
 
 
 def compute(
