@@ -320,3 +320,16 @@ def test_progress_bar_lines():
         stream.getvalue()
         == "[######..................] 2/8 runs, 1 from the file, 30.0/min, 0:12 left\n"
     )
+
+
+def test_study_command_on_another_arm(tmp_path, capsys, ur5):
+    out = tmp_path / "ur5.csv"
+    args = ["study", "--robot", "ur5", "--runs", "1", "--duration", "1", "--workers", "1"]
+    assert main([*args, "--compensations", "coulomb,dahl", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "documented defaults of opfric.experiments.defaults are used" in err
+    settings, records = read_results(out)
+    assert settings["robot"] == "ur5" and len(records) == 2
+    assert {r["law"] for r in records} == {"coulomb", "dahl"}
+    factors = [c for c in records[0] if c.startswith("sigma0_factor_")]
+    assert factors == [f"sigma0_factor_{j}" for j in ur5.joint_names]

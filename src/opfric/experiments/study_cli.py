@@ -115,6 +115,13 @@ def _cmd_study(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise InvalidInputError("give --workers (a local cluster) or --scheduler, not both")
     spec = _spec(args)
+    scenario = study_scenario(spec)  # a bad robot, tip or lock fails here, before a cluster
+    if scenario.defaulted:
+        print(
+            f"opfric: warning: robot {spec.robot!r} has no data for these, so the documented "
+            f"defaults of opfric.experiments.defaults are used: {'; '.join(scenario.defaulted)}",
+            file=sys.stderr,
+        )
     out = check_output_path(args.out, what="study results")
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     summary_path = out.with_name(f"{out.stem}_summary.txt")
@@ -139,7 +146,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         bar.close()
         print(f"opfric: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    duration = study_scenario(spec).duration
+    duration = scenario.duration
     summaries = result.summaries()
     table = format_study(
         summaries, spread=spec.spread, sensor=spec.sensor, robot=spec.robot, duration=duration

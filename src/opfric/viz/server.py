@@ -148,9 +148,7 @@ def meshcat_session(meshcat: Any, zmq_url: str | None) -> Iterator[Any]:
         window = None
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-                window = _window_class(meshcat)(
-                    zmq_url=zmq_url, start_server=False, server_args=[]
-                )
+                window = _window_class(meshcat)(zmq_url=zmq_url, start_server=False, server_args=[])
             yield meshcat.Visualizer(window=window)
         except zmq.Again:
             raise OpfricError(
