@@ -40,16 +40,19 @@ def _cpu(client: Any) -> float:
     return float(sum(client.run(time.process_time).values()))
 
 
-def _time_one(spec: StudySpec, workers: int) -> tuple[float, float, list[dict[str, str]]]:
-    """Wall-clock and worker CPU seconds of the study, and its rows."""
+def _time_one(spec: StudySpec, workers: int) -> tuple[float, float, float, list[dict[str, str]]]:
+    """Wall-clock seconds, worker and client (scheduler, nannies, file) CPU seconds of the
+    study, and its rows."""
     with study_client(workers=workers) as client:
         _warm(client, spec)
         cpu = _cpu(client)
+        own = time.process_time()
         started = time.perf_counter()
         result = run_study(spec, client=client)
         elapsed = time.perf_counter() - started
+        own = time.process_time() - own
         cpu = _cpu(client) - cpu
-    return elapsed, cpu, [r.record(result.joints) for r in result.rows]
+    return elapsed, cpu, own, [r.record(result.joints) for r in result.rows]
 
 
 def main() -> int:
@@ -69,14 +72,18 @@ def main() -> int:
     reference: list[dict[str, str]] | None = None
     for round_ in range(args.repeats):
         for n in counts:
-            elapsed, cpu, rows = _time_one(spec, n)
+            elapsed, cpu, own, rows = _time_one(spec, n)
             if reference is None:
                 reference = rows
             elif rows != reference:
                 raise SystemExit(f"rows differ with {n} workers: the study is not reproducible")
             times[n].append(elapsed)
             cpus[n].append(cpu)
-            print(f"round {round_ + 1}: {n} worker(s) {elapsed:.2f} s, {cpu:.2f} CPU s", flush=True)
+            print(
+                f"round {round_ + 1}: {n} worker(s) {elapsed:.2f} s, workers {cpu:.2f} CPU s, "
+                f"client {own:.2f} CPU s",
+                flush=True,
+            )
     load_after = os.getloadavg()
     base = statistics.median(times[counts[0]])
     print(
