@@ -70,7 +70,7 @@ def test_no_spread_gives_the_nominal_runs(scenario, client):
         m = traj.metrics(window=1.0)
         assert r.error == pytest.approx(float(np.linalg.norm(traj.y_desired[-1] - m.y_ss)))
         assert r.ripple == pytest.approx(float(np.linalg.norm(m.ripple)))
-        assert r.settled == np.isfinite(m.settling_time)
+        assert r.settled == m.settled
     by = {r.law: r for r in result.rows}
     assert by["dahl"].error < 1e-4 < 1e-2 < by["viscous"].error
     assert by["dahl"].settled and not by["viscous"].settled

@@ -31,7 +31,6 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -372,7 +371,8 @@ class StudyRow:
         error: |y_d - y_ss| over the last second (norm over the output's components:
             [m] for a position task), ``nan`` if the run failed.
         ripple: peak-to-peak output over the last second, norm over the components.
-        settled: whether |y_d - y| entered the 1e-3 band and stayed in it to the end.
+        settled: |y_d - y| stayed inside the 1e-3 band for the whole last second
+            (:attr:`opfric.Metrics.settled`).
         saturated: fraction of samples with any joint torque clipped.
         status: ``"complete"``, or why the run stopped (a failed run keeps its row).
     """
@@ -465,7 +465,7 @@ def simulate_one(spec: StudySpec, run: int, law: str, factors: Matrix) -> StudyR
         factors=scale,
         error=float(np.linalg.norm(traj.y_desired[-1] - m.y_ss)),
         ripple=float(np.linalg.norm(m.ripple)),
-        settled=bool(math.isfinite(m.settling_time)),
+        settled=m.settled,
         saturated=m.saturated_fraction,
         status=traj.status,
     )

@@ -22,15 +22,13 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .._files import check_output_path, write_text
+from ..cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _locks
 from ..exceptions import ClusterError, InvalidInputError
 from .study import DEFAULT_LAWS, StudyProgress, StudySpec, run_study, study_scenario
 from .study_report import format_study, save_study_figure, study_figure
 
 __all__ = ["ProgressBar", "register"]
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_INTERRUPTED = 130
 DEFAULT_OUT = "study.csv"
 
 
@@ -94,8 +92,6 @@ def _laws(text: str) -> tuple[str, ...]:
 
 
 def _spec(args: argparse.Namespace) -> StudySpec:
-    from ..cli import _locks
-
     spec = StudySpec(
         robot=args.robot,
         tip=args.tip,
