@@ -333,3 +333,22 @@ def test_study_command_on_another_arm(tmp_path, capsys, ur5):
     assert {r["law"] for r in records} == {"coulomb", "dahl"}
     factors = [c for c in records[0] if c.startswith("sigma0_factor_")]
     assert factors == [f"sigma0_factor_{j}" for j in ur5.joint_names]
+
+
+def test_the_default_study_reproduces_the_readme_table(client):
+    """``opfric study`` with no flags: the README's medians after 5 s, to its 0.1 mm."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme[readme.index("## Beyond the paper: friction that is not the model") :]
+    rows = re.findall(r"^\| ([^|]+?) \| ([\d.]+) mm \| [\d.]+ mm \|", section, re.M)[:4]
+    assert [label for label, _ in rows] == [
+        "plain law",
+        "(18) viscous",
+        "(17) viscous + Coulomb",
+        "(7)-(9) Dahl observer",
+    ]
+    summary = run_study(StudySpec(), client=client).summaries()
+    assert [s.compensation for s in summary] == ["none", "viscous", "coulomb", "dahl"]
+    assert [f"{1e3 * s.median:.1f}" for s in summary] == [median for _, median in rows]
