@@ -352,3 +352,34 @@ def test_the_default_study_reproduces_the_readme_table(client):
     summary = run_study(StudySpec(), client=client).summaries()
     assert [s.compensation for s in summary] == ["none", "viscous", "coulomb", "dahl"]
     assert [f"{1e3 * s.median:.1f}" for s in summary] == [median for _, median in rows]
+
+
+def test_gains_file_sets_the_controllers_gains(tmp_path, capsys, scenario):
+    from opfric.design.gains_file import FORMAT, FORMAT_VERSION
+
+    gains = tmp_path / "gains.toml"
+    gains.write_text(
+        f'[gains]\nformat = "{FORMAT}"\nversion = {FORMAT_VERSION}\nrobot = "pelican"\n'
+        'task = "PositionTask"\njoints = ["shoulder", "elbow"]\ndt = 0.001\n'
+        "kp = [80.0, 60.0]\nkv = [18.0, 16.0]\nk0 = [0.01, 0.004]\n"
+    )
+    out = tmp_path / "s.csv"
+    args = ["study", "--runs", "1", "--duration", "1.5", "--workers", "1", "--json"]
+    assert (
+        main([*args, "--compensations", "dahl", "--gains-file", str(gains), "--out", str(out)]) == 0
+    )
+    settings, records = read_results(out)
+    assert settings["gains"] == {
+        "kp": [80.0, 60.0],
+        "kv": [18.0, 16.0],
+        "k0": [0.01, 0.004],
+        "dt": 0.001,
+    }
+    spec = StudySpec(duration=1.5).with_gains(kp=[80, 60], kv=[18, 16], k0=[0.01, 0.004], dt=1e-3)
+    scale = draw_scales(2, runs=1, spread=0.3, seed=0)[0]
+    row = simulate_one(spec, 0, "dahl", tuple(map(tuple, scale)))
+    assert records[0]["error"] == repr(row.error)
+    other = tmp_path / "ur5_gains.toml"
+    other.write_text(gains.read_text().replace('["shoulder", "elbow"]', '["a", "b"]'))
+    assert main([*args, "--gains-file", str(other), "--out", str(tmp_path / "t.csv")]) == 2
+    assert "shoulder" in capsys.readouterr().err

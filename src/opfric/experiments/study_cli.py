@@ -1,6 +1,7 @@
 """``opfric study``: the robustness study from the command line (see :mod:`.study`).
 
-    opfric study [--robot R] [--tip F] [--lock J[=V]] [--compensations none,viscous,...]
+    opfric study [--robot R] [--tip F] [--lock J[=V]] [--gains-file G]
+                 [--compensations none,viscous,...]
                  [--spread S] [--runs N] [--seed K] [--duration S] [--sensor ideal|encoder]
                  [--workers N | --scheduler tcp://HOST:PORT] [--out study.csv]
                  [--plot study.png] [--json]
@@ -103,6 +104,12 @@ def _spec(args: argparse.Namespace) -> StudySpec:
         duration=args.duration,
         sensor=args.sensor,
     )
+    if args.gains_file is not None:
+        from ..design import load_gains
+
+        gains = load_gains(args.gains_file)
+        spec = spec.with_gains(kp=gains.kp, kv=gains.kv, k0=gains.k0, dt=gains.dt)
+        gains.check(study_scenario(spec).robot)  # designed for this arm's joints
     return spec
 
 
@@ -198,6 +205,11 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         action="append",
         metavar="JOINT[=VALUE]",
         help="remove a joint at the neutral position or VALUE; repeatable",
+    )
+    study.add_argument(
+        "--gains-file",
+        metavar="GAINS.toml",
+        help="the controllers' Kp, Kv, K0 and dt (opfric design --out); default: the arm's data",
     )
     study.add_argument(
         "--compensations",
