@@ -874,3 +874,15 @@ def test_camera_sees_a_spatial_arm_from_the_side_its_tip_moves_to():
     view = (position - look_at) / np.linalg.norm(position - look_at)
     assert view[1] > 0.5  # on the +y side, where the tip goes: the target is in front
     assert view[2] > 0.3  # from above
+
+
+def test_viz_is_there_after_import_opfric_without_loading_meshcat() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, opfric; f = opfric.viz.to_html; g = opfric.viz.play; "
+        "print('meshcat' in sys.modules, 'matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

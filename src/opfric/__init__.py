@@ -5,6 +5,8 @@ baselines it is compared with), a closed-loop simulator with friction in the pla
 meshcat playback, and benchmarks, for any non-redundant arm loaded through Pinocchio.
 """
 
+# opfric.viz.play / to_html work after `import opfric`; the subpackage loads no meshcat
+from . import viz as viz
 from .control import (
     Certificate,
     Compensation,

@@ -25,8 +25,9 @@ from typing import Any, TextIO
 from .._files import check_output_path, write_text
 from ..cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _locks
 from ..exceptions import ClusterError, InvalidInputError
+from ..viz.plots import save_figure
 from .study import DEFAULT_LAWS, StudyProgress, StudySpec, run_study, study_scenario
-from .study_report import format_study, save_study_figure, study_figure
+from .study_report import format_study, study_figure
 
 __all__ = ["ProgressBar", "register"]
 
@@ -161,7 +162,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         f"{spec.spread if isinstance(spec.spread, float) else 'from standard errors'}, "
         f"{spec.sensor} sensor, {duration:g} s"
     )
-    save_study_figure(study_figure(result.rows, joints=result.joints, title=title), plot)
+    save_figure(study_figure(result.rows, joints=result.joints, title=title), plot)
     print(f"wrote {out}, {summary_path}, {plot}", file=text)
     for run, law, why in result.missing:
         print(f"opfric: run {run}, {law}: not computed ({why})", file=sys.stderr)

@@ -8,15 +8,12 @@ completed. Both outputs are written atomically (:mod:`opfric._files`).
 from __future__ import annotations
 
 import dataclasses
-import io
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._files import write_bytes
 from ..control.registry import compensation_label
 
 if TYPE_CHECKING:
@@ -24,7 +21,7 @@ if TYPE_CHECKING:
 
     from .study import StudyRow
 
-__all__ = ["StudySummary", "format_study", "save_study_figure", "study_figure", "summarise"]
+__all__ = ["StudySummary", "format_study", "study_figure", "summarise"]
 
 #: the error a run must stay under to count as "< 1 mm" [m]
 WITHIN = 1e-3
@@ -173,12 +170,3 @@ def study_figure(rows: Sequence[StudyRow], *, joints: Sequence[str], title: str)
                 ax.legend(fontsize=6, loc="best", markerscale=2)
     fig.tight_layout()
     return fig
-
-
-def save_study_figure(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` atomically as a PNG (or the format of ``path``'s suffix)."""
-    p = Path(path)
-    buf = io.BytesIO()
-    fmt = p.suffix.lstrip(".").lower() or "png"
-    fig.savefig(buf, format=fmt, metadata={"Software": None} if fmt == "png" else None)
-    return write_bytes(p, buf.getvalue(), what="figure")
