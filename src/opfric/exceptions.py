@@ -368,3 +368,17 @@ class MissingDependencyError(OpfricError, ImportError):
         self.feature = feature
         self.install = install
         super().__init__(f"{feature} needs {package}, which is not installed: {install}")
+
+
+# --- references and redundancy -------------------------------------------------------------
+
+
+class ReferencePathError(InvalidInputError):
+    """A reference cannot drive a task: a point is outside the range of the task's
+    orientation coordinates, or the path comes too close to where they are singular."""
+
+    def __init__(self, reference: str, task: str, reason: str, fix: str) -> None:
+        self.reference = reference
+        self.task = task
+        self.reason = reason
+        super().__init__(f"{reference} cannot drive {task}: {reason}; {fix}")

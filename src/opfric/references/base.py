@@ -1,0 +1,347 @@
+"""A reference ``y_d(t)`` for a task's output, and its binding to one task.
+
+A :class:`Reference` is a minimum-jerk spline through points given in the task's output
+coordinates at given times (docs/theory.md, "Tracking"). It is bound to a task with
+:meth:`Reference.bind`, which checks the points against the task and, for the
+orientation part of a :class:`~opfric.tasks.pose.PoseTask`, moves the interpolation onto
+the rotations: the path is ``R(t) = R_c Exp(phi(t))`` with ``phi`` the spline through
+``phi_i = log3(R_c' R_i)``, ``R_c`` the first point's rotation, so that two points give
+the geodesic ``R_0 Exp(s(t) log3(R_0' R_1))``. The :class:`BoundReference` maps the path
+to the task's coordinates and their time derivatives in a compiled call that allocates
+nothing (:meth:`BoundReference.evaluate`).
+
+Time is the controller's clock [s]: before the first point's time the reference holds
+the first point, after the last one the last point, both with zero derivatives.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray
+from ..exceptions import (
+    InvalidInputError,
+    NonFiniteError,
+    ReferencePathError,
+    ShapeError,
+    WrongTypeError,
+)
+from ..tasks.base import Task
+from ..tasks.pose import PoseTask
+from . import _kernel
+from ._spline import minimum_jerk_spline
+
+__all__ = ["BoundReference", "Reference", "ReferenceData", "ReferenceSample"]
+
+#: samples per spline segment of the singularity scan at bind time (refined when the
+#: rotation turns more than the task's margin between two samples)
+_SCAN_SAMPLES = 512
+_SCAN_MAX_SAMPLES = 2_000_000
+#: an orientation waypoint this close [rad] to pi from the first one is refused: the chart
+#: ``log3(R_c' R)`` is not unique there
+_CHART_MARGIN = 1e-6
+
+
+class ReferenceSample(NamedTuple):
+    """A reference at one time, in the task's coordinates.
+
+    Attributes:
+        y: ``y_d(t)`` [m, rad], (dim,).
+        y_dot: ``dy_d/dt`` [m/s, rad/s], (dim,).
+        y_ddot: ``d2y_d/dt2`` [m/s^2, rad/s^2], (dim,).
+    """
+
+    y: FloatArray
+    y_dot: FloatArray
+    y_ddot: FloatArray
+
+
+class ReferenceData(NamedTuple):
+    """What :func:`opfric.references._kernel.evaluate_reference` reads (a compiled control
+    step passes these fields, then a (2, 3, 3) scratch and the (3, dim) output).
+
+    Attributes:
+        breaks: the knot times (K+1,) [s].
+        coef: the spline's segments (K, 6, dim), ascending powers of ``t - breaks[i]``.
+        points: the path coordinates at the knots (K+1, dim).
+        kind: ``_kernel.LINEAR``, ``ROTATION_RPY`` or ``ROTATION_VECTOR``.
+        frames: (2, 3, 3): the chart's base rotation ``R_c`` and the task's reference.
+    """
+
+    breaks: FloatArray
+    coef: FloatArray
+    points: FloatArray
+    kind: int
+    frames: FloatArray
+
+
+def as_points(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as a finite (N, D) float array, N >= 1, D >= 1 (a vector is one point)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(name, (), f"an array of numbers ({exc})") from None
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ShapeError(name, np.shape(value), "(number of points, output dimension)")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(name, arr.tolist())
+    return arr
+
+
+class Reference:
+    """A path for a task's output: the minimum-jerk spline through ``points`` at ``times``.
+
+    Build one with :class:`~opfric.references.MinimumJerk`,
+    :class:`~opfric.references.Waypoints` or :class:`~opfric.references.Constant`.
+
+    Args:
+        points: (N, dim) outputs in the task's coordinates [m, rad].
+        times: (N,) strictly increasing times [s] on the controller's clock.
+    """
+
+    def __init__(self, points: FloatArray, times: FloatArray) -> None:
+        self._points = points.copy()
+        self._times = times.copy()
+        self._points.setflags(write=False)
+        self._times.setflags(write=False)
+
+    @property
+    def dim(self) -> int:
+        """The output dimension the reference is for."""
+        return int(self._points.shape[1])
+
+    @property
+    def points(self) -> FloatArray:
+        """The points (N, dim) in the task's coordinates (read-only)."""
+        return self._points
+
+    @property
+    def times(self) -> FloatArray:
+        """The times (N,) of the points [s] (read-only)."""
+        return self._times
+
+    @property
+    def start_time(self) -> float:
+        """When the motion starts [s]."""
+        return float(self._times[0])
+
+    @property
+    def end_time(self) -> float:
+        """When the motion ends [s]: the reference is constant from then on."""
+        return float(self._times[-1])
+
+    @property
+    def goal(self) -> FloatArray:
+        """The last point, where the reference ends (dim,)."""
+        goal: FloatArray = self._points[-1].copy()
+        return goal
+
+    def bind(self, task: Task) -> BoundReference:
+        """Check the reference against ``task`` and prepare its evaluation.
+
+        Raises:
+            WrongTypeError: ``task`` is not a :class:`~opfric.tasks.Task`.
+            ShapeError: the points' dimension is not ``task.dim``.
+            ReferencePathError: an orientation point is outside the task's coordinate
+                range (a rotation vector of angle pi or more, a pitch beyond +-pi/2), an
+                orientation waypoint is pi or more from the first one, or the path comes
+                closer to the task's representation singularity than the task accepts.
+        """
+        if not isinstance(task, Task):
+            raise WrongTypeError("task", task, "Task (PositionTask, PoseTask, ...)")
+        if self.dim != task.dim:
+            raise ShapeError(
+                f"the points of {self!r}", self._points.shape, f"(N, {task.dim}) for {task!r}"
+            )
+        return BoundReference(self, task, _reference_data(self, task))
+
+    def _label(self) -> str:
+        return type(self).__name__
+
+    def __repr__(self) -> str:
+        return (
+            f"{self._label()}(points={len(self._times)}, dim={self.dim}, "
+            f"t=[{self.start_time:g}, {self.end_time:g}] s)"
+        )
+
+
+class BoundReference:
+    """A reference bound to a task: ``y_d(t)`` and its derivatives in the task's coordinates.
+
+    Use :meth:`evaluate` in a control loop (preallocated output, no allocation, inputs not
+    checked) and :meth:`sample` elsewhere.
+
+    Attributes:
+        reference: the reference.
+        task: the task it drives.
+        data: the arrays the compiled evaluation reads (:class:`ReferenceData`).
+    """
+
+    def __init__(self, reference: Reference, task: Task, data: ReferenceData) -> None:
+        self.reference = reference
+        self.task = task
+        self.data = data
+        self._work = np.zeros((2, 3, 3))
+
+    @property
+    def dim(self) -> int:
+        """The output dimension."""
+        return self.reference.dim
+
+    @property
+    def start_time(self) -> float:
+        """When the motion starts [s]."""
+        return self.reference.start_time
+
+    @property
+    def end_time(self) -> float:
+        """When the motion ends [s]."""
+        return self.reference.end_time
+
+    def new_output(self) -> FloatArray:
+        """A (3, dim) array for :meth:`evaluate`."""
+        return np.zeros((3, self.dim))
+
+    def evaluate(self, t: float, out: FloatArray) -> None:
+        """Write ``y_d(t)``, ``dy_d/dt``, ``d2y_d/dt2`` into the rows of ``out``.
+
+        The real-time path: nothing is allocated and nothing is checked. ``t`` is a float
+        [s]; ``out`` is a C-contiguous float64 array of shape (3, dim), e.g. from
+        :meth:`new_output`.
+        """
+        d = self.data
+        _kernel.evaluate_reference(t, d.breaks, d.coef, d.points, d.kind, d.frames, self._work, out)
+
+    def sample(self, t: float) -> ReferenceSample:
+        """The reference at time ``t`` [s], as new arrays."""
+        try:
+            tt = float(t)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"t must be a number of seconds; got {t!r}") from None
+        if not np.isfinite(tt):
+            raise NonFiniteError("t", tt)
+        out = self.new_output()
+        self.evaluate(tt, out)
+        return ReferenceSample(out[0], out[1], out[2])
+
+    def __repr__(self) -> str:
+        return f"BoundReference({self.reference!r}, {self.task!r})"
+
+
+# --- binding: task coordinates -> path coordinates ----------------------------------------
+
+
+def _reference_data(reference: Reference, task: Task) -> ReferenceData:
+    points = np.array(reference.points, dtype=float)
+    times = np.array(reference.times, dtype=float)
+    frames = np.zeros((2, 3, 3))
+    frames[:] = np.eye(3)
+    kind = _kernel.LINEAR
+    if isinstance(task, PoseTask):
+        kind = _kernel.ROTATION_VECTOR if task.orientation == "rotvec" else _kernel.ROTATION_RPY
+        frames[1] = task.reference if kind == _kernel.ROTATION_VECTOR else np.eye(3)
+        frames[0] = _point_rotation(reference, task, 0, frames[1])
+        points[:, 3:6] = [_chart_point(reference, task, i, frames) for i in range(len(times))]
+    if len(times) > 1:
+        coef = minimum_jerk_spline(times, points)
+    else:
+        coef = np.zeros((0, 6, points.shape[1]))
+    data = ReferenceData(
+        np.ascontiguousarray(times),
+        np.ascontiguousarray(coef),
+        np.ascontiguousarray(points),
+        int(kind),
+        np.ascontiguousarray(frames),
+    )
+    if isinstance(task, PoseTask):
+        _check_representation(reference, task, data)
+    return data
+
+
+def _chart_point(reference: Reference, task: PoseTask, i: int, frames: FloatArray) -> FloatArray:
+    """``phi_i = log3(R_c' R_i)``: point ``i``'s orientation in the chart about point 0's."""
+    R = _point_rotation(reference, task, i, frames[1])
+    phi = np.asarray(pin.log3(frames[0].T @ R), dtype=float)
+    angle = float(np.linalg.norm(phi))
+    if np.pi - angle < _CHART_MARGIN:
+        raise ReferencePathError(
+            repr(reference), repr(task),
+            f"the orientation of point {i} is {angle:.6f} rad from that of point 0, where "
+            "the shortest rotation between them is not unique",
+            "add a waypoint between them",
+        )  # fmt: skip
+    return phi
+
+
+def _point_rotation(
+    reference: Reference, task: PoseTask, i: int, task_reference: FloatArray
+) -> FloatArray:
+    """The rotation (3, 3) of point ``i``, refusing coordinates the task never outputs."""
+    o = reference.points[i, 3:6]
+    if task.orientation == "rotvec":
+        angle = float(np.linalg.norm(o))
+        if angle >= np.pi:
+            raise ReferencePathError(
+                repr(reference), repr(task),
+                f"point {i} has a rotation vector of angle {angle:.6f} rad >= pi, which "
+                "the task never outputs (log3 gives angles below pi)",
+                "give the same rotation with an angle below pi, or another task.reference",
+            )  # fmt: skip
+        return np.asarray(task_reference @ pin.exp3(o), dtype=float)
+    if abs(o[1]) > 0.5 * np.pi:
+        R = pin.rpy.rpyToMatrix(o)
+        same = np.asarray(pin.rpy.matrixToRpy(R), dtype=float)
+        raise ReferencePathError(
+            repr(reference), repr(task),
+            f"point {i} has pitch {o[1]:.6f} rad, outside [-pi/2, pi/2] where the task's "
+            "roll-pitch-yaw lie",
+            f"the same rotation is (roll, pitch, yaw) = {np.round(same, 6).tolist()}",
+        )  # fmt: skip
+    return np.asarray(pin.rpy.rpyToMatrix(o), dtype=float)
+
+
+def _check_representation(reference: Reference, task: PoseTask, data: ReferenceData) -> None:
+    """Refuse a path that comes closer to the orientation's singular set than the task does.
+
+    The task refuses ``pi - |theta| < 2 pi / max_condition`` (rotation vector) and
+    ``|cos(pitch)| < 2 / max_condition`` (roll-pitch-yaw, that is
+    ``pi/2 - |pitch| < asin(2 / max_condition)``). Both distances are angles that change at most at
+    the angular speed, so sampling the path more finely than the margin bounds the
+    distance between the samples too.
+    """
+    if data.kind == _kernel.ROTATION_VECTOR:
+        margin = 2.0 * np.pi / task.max_condition
+        what, fix = (
+            "rotation-vector singularity (an angle pi from task.reference)",
+            "choose task.reference closer to the path (e.g. the goal's orientation)",
+        )
+    else:
+        margin = float(np.arcsin(min(1.0, 2.0 / task.max_condition)))
+        what, fix = (
+            "roll-pitch-yaw singularity (pitch = +-pi/2)",
+            "move the waypoints away from pitch +-pi/2, or use PoseTask(orientation='rotvec')",
+        )
+    out = np.zeros((3, data.points.shape[1]))
+    samples = _SCAN_SAMPLES
+    while True:
+        distance, t, step = _kernel.scan_representation(
+            data.breaks, data.coef, data.points, data.kind, data.frames, samples, out
+        )
+        segments = max(len(data.breaks) - 1, 1)
+        if step <= margin or samples * segments >= _SCAN_MAX_SAMPLES:
+            break
+        samples = min(int(samples * np.ceil(step / margin)) + 1, _SCAN_MAX_SAMPLES // segments)
+    if distance - 0.5 * step < margin:
+        raise ReferencePathError(
+            repr(reference), repr(task),
+            f"its orientation comes within {max(distance - 0.5 * step, 0.0):.3g} rad of the "
+            f"{what} near t = {t:.4f} s, closer than the task's limit {margin:.3g} rad "
+            f"(max_condition = {task.max_condition:g})",
+            fix,
+        )  # fmt: skip
