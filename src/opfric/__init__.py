@@ -17,6 +17,7 @@ from .control import (
     ViscousCoulombCompensation,
     certificate,
 )
+from .control.redundancy import Posture
 from .design import design_controller
 from .exceptions import OpfricError
 from .friction import (
@@ -26,6 +27,7 @@ from .friction import (
     ViscousCoulombFriction,
     ViscousFriction,
 )
+from .references import MinimumJerk, Waypoints
 from .robot import Robot, load_robot
 from .sim import EncoderSensor, IdealSensor, Metrics, Sensor, Trajectory, simulate
 from .tasks import PoseTask, PositionTask, Task
@@ -41,10 +43,12 @@ __all__ = [
     "LuGreFriction",
     "LuGreObserver",
     "Metrics",
+    "MinimumJerk",
     "NoCompensation",
     "OpfricError",
     "PoseTask",
     "PositionTask",
+    "Posture",
     "ResolvedAccelerationController",
     "Robot",
     "Sensor",
@@ -55,6 +59,7 @@ __all__ = [
     "ViscousCoulombCompensation",
     "ViscousCoulombFriction",
     "ViscousFriction",
+    "Waypoints",
     "certificate",
     "design_controller",
     "load_robot",
