@@ -28,7 +28,6 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
-from scipy.linalg import cho_factor, cho_solve
 
 from .._validation import FloatArray, as_vector, per_joint
 from ..exceptions import GainError, InvalidInputError, WrongTypeError
@@ -147,17 +146,17 @@ def weighted_inverse(
 
 def _factor(
     J: FloatArray, M: FloatArray, threshold: float, max_damping: float
-) -> tuple[FloatArray, tuple[FloatArray, bool], float]:
-    """``X = M^-1 J'``, the Cholesky factor of ``A + lambda^2 I`` and ``lambda^2``."""
-    X = cho_solve(cho_factor(M), J.T)  # (n, m)
-    A = J @ X
+) -> tuple[FloatArray, FloatArray, float]:
+    """``X = M^-1 J'`` (n, m), ``A + lambda^2 I`` (m, m) and ``lambda^2``."""
+    X = np.asarray(np.linalg.solve(M, J.T), dtype=np.float64)
+    A: FloatArray = J @ X
     eig = np.linalg.eigvalsh(A)
     sigma_min = float(np.sqrt(max(eig[0], 0.0)))
     sigma_max = float(np.sqrt(max(eig[-1], 0.0)))
     lam2 = damping(sigma_min, sigma_max, threshold=threshold, max_damping=max_damping)
     if lam2:
         A[np.diag_indices_from(A)] += lam2
-    return X, cho_factor(A), lam2
+    return X, A, lam2
 
 
 def resolve_acceleration(
@@ -173,8 +172,8 @@ def resolve_acceleration(
     """``u = J^# r + N u_0`` into ``out`` (n,), with ``r = task_acceleration``; returns
     ``lambda^2``.
 
-    Computed as ``u = u_0 + M^-1 J' (A + lambda^2 I)^-1 (r - J u_0)`` (one Cholesky
-    factorisation of ``M`` and one of ``A + lambda^2 I``; no inverse is formed).
+    Computed as ``u = u_0 + M^-1 J' (A + lambda^2 I)^-1 (r - J u_0)``: two linear solves
+    and the eigenvalues of ``A`` (m, m); no inverse is formed.
 
     Args:
         J: the task's analytical Jacobian, (m, n).
@@ -186,8 +185,8 @@ def resolve_acceleration(
         threshold: see :func:`damping`.
         max_damping: see :func:`damping`.
     """
-    X, factor, lam2 = _factor(J, M, threshold, max_damping)
-    w = cho_solve(factor, task_acceleration - J @ posture_acceleration)
+    X, A, lam2 = _factor(J, M, threshold, max_damping)
+    w = np.linalg.solve(A, task_acceleration - J @ posture_acceleration)
     np.add(posture_acceleration, X @ w, out=out)
     return lam2
 
@@ -215,8 +214,8 @@ def null_space_torque(
         threshold: see :func:`damping`.
         max_damping: see :func:`damping`.
     """
-    X, factor, lam2 = _factor(J, M, threshold, max_damping)
-    w = cho_solve(factor, X.T @ torque)
+    X, A, lam2 = _factor(J, M, threshold, max_damping)
+    w = np.linalg.solve(A, X.T @ torque)
     np.subtract(torque, J.T @ w, out=out)
     return lam2
 
