@@ -189,6 +189,70 @@ def test_per_step_forms_match_the_matrices(panda, pose_task, rng, singular):
     np.testing.assert_allclose(tau, M @ (w.projector @ u0), rtol=1e-6, atol=1e-8)
 
 
+@pytest.mark.parametrize("singular", [False, True])
+def test_compiled_forms_match_the_numpy_forms(panda, pose_task, rng, singular):
+    from opfric.control import _redundancy_kernel as kernel
+
+    position_task = redundant_task(lambda r: opfric.PositionTask(r, axes="xz"), panda, 2)
+    for task in (pose_task, position_task):
+        for q in _configurations(panda, rng, 3):
+            J, M = _jacobian_and_inertia(task, q)
+            m = J.shape[0]
+            if singular:
+                J[m - 1] = J[m - 2] + 1e-7 * rng.normal(size=7)
+            r, u0, tau0 = rng.normal(size=m), rng.normal(size=7), rng.normal(size=7)
+            work = np.full(kernel.work_size(7, m), np.nan)  # every entry it reads, it wrote
+            expected, got = np.zeros(7), np.zeros(7)
+            lam2 = resolve_acceleration(J, M, r, u0, expected)
+            lam2_c = kernel.resolve_acceleration_kernel(
+                J, M, r, u0, DAMPING_THRESHOLD, MAX_DAMPING, work, got
+            )
+            assert lam2_c == pytest.approx(lam2, rel=1e-8, abs=1e-300)
+            assert lam2_c > 0 or not singular
+            np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-9)
+            null_space_torque(J, M, tau0, expected)
+            kernel.null_space_torque_kernel(J, M, tau0, DAMPING_THRESHOLD, MAX_DAMPING, work, got)
+            np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-9)
+
+
+def test_compiled_forms_match_into_a_singularity(panda, pose_task, rng):
+    """Through every regime of the damping: the cheap test passes; it fails with no
+    damping due; damping grows. The position rows of the pose Jacobian, one of them
+    scaled down towards zero."""
+    from opfric.control import _redundancy_kernel as kernel
+
+    q = _configurations(panda, rng, 1)[0]
+    J0, M = _jacobian_and_inertia(pose_task, q)
+    r, u0 = rng.normal(size=3), rng.normal(size=7)
+    work = np.zeros(kernel.work_size(7, 3))
+    expected, got = np.zeros(7), np.zeros(7)
+    seen = set()
+    for scale in np.geomspace(1.0, 1e-8, 120):
+        J = J0[:3].copy()
+        J[2] *= scale
+        sigma = weighted_singular_values(J, M)
+        seen.add(min(int(sigma[-1] / sigma[0] / DAMPING_THRESHOLD), 3))  # 0: damped
+        lam2 = resolve_acceleration(J, M, r, u0, expected)
+        lam2_c = kernel.resolve_acceleration_kernel(
+            J, M, r, u0, DAMPING_THRESHOLD, MAX_DAMPING, work, got
+        )
+        assert lam2_c == pytest.approx(lam2, rel=1e-7, abs=1e-300)
+        np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max())
+    assert seen == {0, 1, 2, 3}
+
+
+def test_compiled_forms_report_a_matrix_that_is_not_positive_definite():
+    from opfric.control import _redundancy_kernel as kernel
+
+    J, M = np.ones((2, 3)), -np.eye(3)  # an inertia that is not positive definite
+    out = np.zeros(3)
+    u0 = np.array([1.0, 2.0, 3.0])
+    work = np.zeros(kernel.work_size(3, 2))
+    lam2 = kernel.resolve_acceleration_kernel(J, M, np.ones(2), u0, 1e-2, 1e-2, work, out)
+    assert lam2 == -1.0
+    np.testing.assert_array_equal(out, u0)
+
+
 # --- the posture --------------------------------------------------------------------------
 
 

@@ -17,8 +17,9 @@ singular values are the square roots of the eigenvalues of ``A``, is close to si
 (:func:`damping`). For a square, regular ``J``, ``J^# = J^-1`` and ``N = 0``.
 
 The per-step functions (:func:`resolve_acceleration`, :func:`null_space_torque`) write
-into preallocated outputs; :func:`weighted_inverse` forms the matrices themselves, for
-analysis and tests.
+into preallocated outputs (their compiled forms, for a compiled control step, are in
+:mod:`opfric.control._redundancy_kernel`); :func:`weighted_inverse` forms the matrices
+themselves, for analysis and tests.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ __all__ = [
     "Posture",
     "WeightedInverse",
     "damping",
+    "damping_rule",
     "null_space_torque",
     "resolve_acceleration",
     "weighted_inverse",
@@ -50,6 +52,19 @@ __all__ = [
 DAMPING_THRESHOLD = 1e-2
 #: ``lambda / sigma_max`` at a singularity (``sigma_min = 0``)
 MAX_DAMPING = 1e-2
+
+
+def damping_rule(sigma_min: float, sigma_max: float, threshold: float, max_damping: float) -> float:
+    """:func:`damping` with positional arguments and scalar arithmetic only (the compiled
+    forms of :mod:`opfric.control._redundancy_kernel` compile this function as it is)."""
+    if sigma_max <= 0.0:
+        return 0.0
+    rho = sigma_min / sigma_max
+    if rho >= threshold:
+        return 0.0
+    scale = max_damping * sigma_max
+    ratio = rho / threshold
+    return scale * scale * (1.0 - ratio * ratio)
 
 
 def damping(
@@ -81,13 +96,7 @@ def damping(
         threshold: ``epsilon``, the ratio below which damping starts.
         max_damping: ``mu``, the damping ``lambda / sigma_max`` at ``sigma_min = 0``.
     """
-    if sigma_max <= 0.0:
-        return 0.0
-    rho = sigma_min / sigma_max
-    if rho >= threshold:
-        return 0.0
-    scale = max_damping * sigma_max
-    return float(scale * scale * (1.0 - (rho / threshold) ** 2))
+    return float(damping_rule(float(sigma_min), float(sigma_max), threshold, max_damping))
 
 
 def weighted_singular_values(J: FloatArray, M: FloatArray) -> FloatArray:
