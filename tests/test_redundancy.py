@@ -301,6 +301,25 @@ def test_posture_on_continuous_joints_takes_the_short_way(kinova):
     np.testing.assert_allclose(out[[1, 2, 4]], [-0.5, -0.5, -0.2], atol=1e-12)
 
 
+@pytest.mark.parametrize("robot_name", ["panda", "kinova"])
+def test_compiled_posture_matches(robot_name, request, rng):
+    from opfric.control import _redundancy_kernel as kernel
+
+    robot = request.getfixturevalue(robot_name)
+    q_rest = robot.random_configuration(rng, margin=0.3)
+    posture = Posture(q_rest, kp=np.linspace(2, 9, robot.nv), kv=3.0, limit_gain=40.0)
+    bound = posture.bind(robot)
+    expected, got = np.zeros(robot.nv), np.zeros(robot.nv)
+    for _ in range(10):
+        q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+        bound.acceleration(q, v, expected)
+        kernel.posture_acceleration_kernel(
+            q, v, bound.q_rest, bound.q_index, bound.continuous, bound.kp, bound.kv,
+            bound.band, posture.limit_gain, got,
+        )  # fmt: skip
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+
+
 def test_posture_is_checked(panda):
     q_rest = panda.q_from_angles(PANDA_READY)
     with pytest.raises(GainError, match="kp must be positive"):

@@ -228,3 +228,26 @@ def null_space_torque_kernel(
             s += J[j, i] * w[j]
         out[i] -= s
     return lam2
+
+
+@njit(cache=True)
+def posture_acceleration_kernel(
+    q: np.ndarray, v: np.ndarray, q_rest: np.ndarray, q_index: np.ndarray,
+    continuous: np.ndarray, kp: np.ndarray, kv: np.ndarray, band: np.ndarray,
+    limit_gain: float, out: np.ndarray,
+) -> None:  # pragma: no cover  # fmt: skip
+    """``u0 = Kq (q_rest (-) q) - Dq qd + u_lim(q)`` into ``out`` (nv,), from the arrays
+    of a :class:`~opfric.control.redundancy.BoundPosture`; a continuous joint's error is
+    the angle from ``q`` to ``q_rest`` the short way, ``atan2`` of their (cos, sin)."""
+    for i in range(out.shape[0]):
+        k = q_index[i]
+        if continuous[i]:
+            c, s = q[k], q[k + 1]
+            c_rest, s_rest = q_rest[k], q_rest[k + 1]
+            e = math.atan2(s_rest * c - c_rest * s, c_rest * c + s_rest * s)
+            limit = 0.0
+        else:
+            x = q[k]
+            e = q_rest[k] - x
+            limit = min(max(x, band[0, i]), band[1, i]) - x
+        out[i] = kp[i] * e - kv[i] * v[i] + limit_gain * limit

@@ -317,6 +317,9 @@ class BoundPosture:
         kv: ``D_q`` per joint [1/s], (nv,).
         band: (2, nv): per joint, where the limit term engages below (row 0) and above
             (row 1), ``l_i + m`` and ``h_i - m``; infinite for a joint without limits.
+        q_index: (nv,) int64: where each joint's coordinate is in ``q`` (for a continuous
+            joint, its cosine; the sine follows).
+        continuous: (nv,) bool: the joints whose coordinate is a (cos, sin) pair.
     """
 
     def __init__(self, posture: Posture, robot: Robot) -> None:
@@ -335,13 +338,15 @@ class BoundPosture:
         # per velocity index: the limits of joints with nq == 1 and two different limits
         band = np.full((2, nv), np.inf)
         band[0] = -np.inf
-        self._q_index = np.full(nv, -1, dtype=np.int64)
+        self.q_index = np.zeros(nv, dtype=np.int64)
+        self.continuous = np.zeros(nv, dtype=bool)
         for j in range(1, model.njoints):
             joint = model.joints[j]
-            if joint.nq != 1:
-                continue
             iq, iv = joint.idx_q, joint.idx_v
-            self._q_index[iv] = iq
+            self.q_index[iv] = iq
+            if joint.nq != 1:
+                self.continuous[iv] = True
+                continue
             lo, hi = float(lower_q[iq]), float(upper_q[iq])
             if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
                 continue
@@ -393,8 +398,8 @@ class BoundPosture:
 
     def _q_values(self, q: FloatArray) -> FloatArray:
         values = np.zeros(self.robot.nv)
-        mask = self._q_index >= 0
-        values[mask] = q[self._q_index[mask]]
+        single = ~self.continuous
+        values[single] = q[self.q_index[single]]
         return values
 
     def __repr__(self) -> str:
