@@ -24,7 +24,7 @@ from opfric.exceptions import (
     ShapeError,
     WrongTypeError,
 )
-from opfric.references import Constant, MinimumJerk, Waypoints, _kernel
+from opfric.references import Constant, MinimumJerk, Reference, Waypoints, _kernel
 from opfric.tasks.pose import (
     log3_jacobian,
     log3_jacobian_dot,
@@ -391,6 +391,8 @@ def test_construction_is_checked():
         Waypoints([[0.0], [np.inf]], [0.0, 1.0])
     with pytest.raises(ShapeError, match="points has shape"):
         Waypoints(np.zeros((2, 2, 2)), [0.0, 1.0])
+    with pytest.raises(InvalidInputError, match=r"times\[0\] = 1 and times\[1\] = 0"):
+        Reference([[0.0], [1.0]], [1.0, 0.0])  # the base class checks as well
 
 
 def test_binding_is_checked(ur5, pelican):

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_vector
 from ..exceptions import (
     InvalidInputError,
     NonFiniteError,
@@ -105,9 +105,20 @@ class Reference:
         times: (N,) strictly increasing times [s] on the controller's clock.
     """
 
-    def __init__(self, points: FloatArray, times: FloatArray) -> None:
-        self._points = points.copy()
-        self._times = times.copy()
+    def __init__(self, points: ArrayLike, times: ArrayLike) -> None:
+        pts = as_points("points", points)
+        ts = as_vector("times", times)
+        if ts.shape[0] != pts.shape[0]:
+            raise ShapeError("times", ts.shape, f"({pts.shape[0]},), one time per point")
+        gaps = np.diff(ts)
+        if np.any(gaps <= 0):
+            i = int(np.argmax(gaps <= 0))
+            raise InvalidInputError(
+                f"times must increase strictly; got times[{i}] = {ts[i]:g} and "
+                f"times[{i + 1}] = {ts[i + 1]:g}"
+            )
+        self._points = pts
+        self._times = ts
         self._points.setflags(write=False)
         self._times.setflags(write=False)
 

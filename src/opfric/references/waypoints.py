@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_vector
-from ..exceptions import InvalidInputError, ShapeError
+from ..exceptions import InvalidInputError
 from .base import Reference, as_points
 
 
@@ -32,22 +30,12 @@ class Waypoints(Reference):
 
     def __init__(self, points: ArrayLike, times: ArrayLike) -> None:
         pts = as_points("points", points)
-        ts = as_vector("times", times)
         if pts.shape[0] < 2:
             raise InvalidInputError(
                 f"Waypoints needs at least 2 points; got {pts.shape[0]} (use Constant(y) "
                 "for a constant target)"
             )
-        if ts.shape[0] != pts.shape[0]:
-            raise ShapeError("times", ts.shape, f"({pts.shape[0]},), one time per point")
-        gaps = np.diff(ts)
-        if np.any(gaps <= 0):
-            i = int(np.argmax(gaps <= 0))
-            raise InvalidInputError(
-                f"times must increase strictly; got times[{i}] = {ts[i]:g} and "
-                f"times[{i + 1}] = {ts[i + 1]:g}"
-            )
-        super().__init__(pts, ts)
+        super().__init__(pts, times)
 
     def __repr__(self) -> str:
         return (
