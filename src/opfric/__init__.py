@@ -19,6 +19,7 @@ from .control import (
     ViscousCoulombCompensation,
     certificate,
 )
+from .control.redundancy import Posture
 from .design import design_controller
 from .exceptions import OpfricError
 from .friction import (
@@ -28,6 +29,7 @@ from .friction import (
     ViscousCoulombFriction,
     ViscousFriction,
 )
+from .references import MinimumJerk, Waypoints
 from .robot import Robot, load_robot
 from .sim import EncoderSensor, IdealSensor, Metrics, Sensor, Trajectory, simulate
 from .tasks import PoseTask, PositionTask, Task
@@ -43,10 +45,12 @@ __all__ = [
     "LuGreFriction",
     "LuGreObserver",
     "Metrics",
+    "MinimumJerk",
     "NoCompensation",
     "OpfricError",
     "PoseTask",
     "PositionTask",
+    "Posture",
     "ResolvedAccelerationController",
     "Robot",
     "Sensor",
@@ -57,6 +61,7 @@ __all__ = [
     "ViscousCoulombCompensation",
     "ViscousCoulombFriction",
     "ViscousFriction",
+    "Waypoints",
     "certificate",
     "design_controller",
     "load_robot",
