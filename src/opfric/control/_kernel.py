@@ -5,7 +5,8 @@ control step of (7)-(9) written with NumPy takes some thirty of them. This modul
 the same arithmetic in one compiled call: the task output and analytical Jacobian from
 the frame terms, the pose error, the resolved acceleration ``u`` (an LU solve with
 partial pivoting), the torque (7) with the compensation's term, and the exact observer
-update (8)-(9). ``tests/test_kernel.py`` checks it against the NumPy path
+update (8)-(9). Every kind, field and row it reads is named in :mod:`opfric._kernel_spec`.
+``tests/test_kernel.py`` checks it against the NumPy path
 (:meth:`ResolvedAccelerationController.step` with ``backend="numpy"``).
 """
 
@@ -16,18 +17,32 @@ import math
 import numpy as np
 from numba import njit
 
-from .compensation import COMP_COULOMB, COMP_DAHL_EULER, COMP_DAHL_EXACT, COMP_VISCOUS
+from .._kernel_spec import (
+    REPRESENTATION_SINGULAR,
+    CompensationKind,
+    ControlParam,
+    StepInt,
+    StepMatrix,
+    StepRow,
+    TaskKind,
+    control_param_start,
+    relax_scalar,
+    step_int_start,
+)
 
-TASK_POSITION = 0
-TASK_POSE_RPY = 1
-
-_SERIES_LIMIT = 1e-12  # as in opfric.friction.base.relax
-_GIMBAL_BAND = 1e-3  # as in pinocchio.rpy.matrixToRpy
+_relax = njit(cache=True)(relax_scalar)
+_param_start = njit(cache=True)(control_param_start)
+_int_start = njit(cache=True)(step_int_start)
+_N_ROWS = int(StepRow.COUNT)  # reshape takes plain integers
+_N_MATRICES = int(StepMatrix.COUNT)
 
 
 @njit(cache=True)
-def _lu_factor(A: np.ndarray, lu: np.ndarray, piv: np.ndarray) -> None:  # pragma: no cover
-    """LU factorisation with partial pivoting of A into lu (row swaps in piv)."""
+def _lu_factor(A: np.ndarray, lu: np.ndarray, piv: np.ndarray) -> bool:  # pragma: no cover
+    """LU factorisation with partial pivoting of A into lu (row swaps in piv).
+
+    Returns False, leaving the factors incomplete, at an exactly zero pivot.
+    """
     n = A.shape[0]
     for i in range(n):
         for j in range(n):
@@ -46,13 +61,15 @@ def _lu_factor(A: np.ndarray, lu: np.ndarray, piv: np.ndarray) -> None:  # pragm
                 lu[k, j] = lu[p, j]
                 lu[p, j] = t
         d = lu[k, k]
-        if d != 0.0:
-            for i in range(k + 1, n):
-                lu[i, k] /= d
-                f = lu[i, k]
-                if f != 0.0:
-                    for j in range(k + 1, n):
-                        lu[i, j] -= f * lu[k, j]
+        if d == 0.0:
+            return False
+        for i in range(k + 1, n):
+            lu[i, k] /= d
+            f = lu[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    lu[i, j] -= f * lu[k, j]
+    return True
 
 
 @njit(cache=True)
@@ -85,7 +102,7 @@ def _lu_solve(
 def _condition_1(
     A: np.ndarray, lu: np.ndarray, piv: np.ndarray, col: np.ndarray
 ) -> float:  # pragma: no cover
-    """||A||_1 ||A^-1||_1 from the factors of A (inf if A is singular)."""
+    """||A||_1 ||A^-1||_1 from the complete factors of A."""
     n = A.shape[0]
     norm_a = 0.0
     for j in range(n):
@@ -93,9 +110,6 @@ def _condition_1(
         for i in range(n):
             s += abs(A[i, j])
         norm_a = max(norm_a, s)
-    for k in range(n):
-        if lu[k, k] == 0.0:
-            return math.inf
     norm_inv = 0.0
     for j in range(n):
         for i in range(n):
@@ -111,41 +125,8 @@ def _condition_1(
     return norm_a * norm_inv
 
 
-def pack_parameters(
-    y_d: np.ndarray,
-    kp: np.ndarray,
-    kv: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    sigma0: np.ndarray,
-    k0: np.ndarray,
-    psi_per_speed: np.ndarray,
-    dt: float,
-) -> np.ndarray:
-    """The constant inputs of :func:`step_kernel` as one flat array (unused ones zero)."""
-    n = y_d.shape[0]
-
-    def vec(a: np.ndarray) -> np.ndarray:
-        return a if a.shape == (n,) else np.zeros(n)
-
-    parts = [
-        y_d,
-        kp.ravel(),
-        kv.ravel(),
-        vec(fv),
-        vec(fc),
-        vec(sigma0),
-        vec(k0),
-        vec(psi_per_speed),
-    ]
-    return np.ascontiguousarray(np.concatenate([*parts, [dt]]), dtype=np.float64)
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
-    task_kind: int,
-    comp_kind: int,
-    rows: np.ndarray,
     position: np.ndarray,
     rotation: np.ndarray,
     J6: np.ndarray,
@@ -155,16 +136,12 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
     v: np.ndarray,
     params: np.ndarray,
     state: np.ndarray,
-    out: np.ndarray,
-    mats: np.ndarray,
-    piv: np.ndarray,
+    work: np.ndarray,
+    ints: np.ndarray,
 ) -> float:
     """One sample of (7)-(9).
 
     Args:
-        task_kind: TASK_POSITION or TASK_POSE_RPY.
-        comp_kind: one of the COMP_* constants of :mod:`opfric.control.compensation`.
-        rows: the world axes of a position task.
         position: tip position [m], (3,).
         rotation: tip rotation, (3, 3).
         J6: frame Jacobian (LOCAL_WORLD_ALIGNED), (6, n).
@@ -172,43 +149,52 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         M: mass matrix, (n, n).
         nle: C(q, v) v + g(q), (n,).
         v: measured joint velocity.
-        params: :func:`pack_parameters`.
+        params: the :class:`~opfric._kernel_spec.ControlParam` fields.
         state: (2, n), the observer's x and v_last, updated in place.
-        out: (8, n) outputs and scratch: tau, u, y, err, z_hat, then scratch rows.
-        mats: (3, n, n): the analytical Jacobian, then two LU work matrices.
-        piv: (n,) int64 pivots.
+        work: the :class:`~opfric._kernel_spec.StepRow` rows, then the
+            :class:`~opfric._kernel_spec.StepMatrix` matrices, written.
+        ints: the :class:`~opfric._kernel_spec.StepInt` fields (pivots written).
 
     Returns:
         The 1-norm condition number of the geometric Jacobian rows the task uses
-        (``Ja`` for a position task, the 6 x 6 frame Jacobian for a pose task).
+        (``J`` for a position task, the 6 x 6 frame Jacobian for a pose task); ``inf``
+        when ``J`` is exactly singular (then nothing else is computed);
+        :data:`~opfric._kernel_spec.REPRESENTATION_SINGULAR` when ``|cos(pitch)|`` is
+        below the task's limit (the results are computed all the same).
     """
     n = v.shape[0]
-    nn = n * n
-    y_d = params[:n]
-    kp = params[n : n + nn]
-    kv = params[n + nn : n + 2 * nn]
-    base = n + 2 * nn
-    fv = params[base : base + n]
-    fc = params[base + n : base + 2 * n]
-    sigma0 = params[base + 2 * n : base + 3 * n]
-    k0 = params[base + 3 * n : base + 4 * n]
-    psi_per_speed = params[base + 4 * n : base + 5 * n]
-    dt = params[base + 5 * n]
+    rows_end = _N_ROWS * n
+    out = work[:rows_end].reshape((_N_ROWS, n))
+    mats = work[rows_end:].reshape((_N_MATRICES, n, n))
+    tau, u, y, err, z_hat = (
+        out[StepRow.TAU],
+        out[StepRow.U],
+        out[StepRow.Y],
+        out[StepRow.ERROR],
+        out[StepRow.Z_HAT],
+    )
+    jdv, rhs, jv, col = out[StepRow.JDV], out[StepRow.RHS], out[StepRow.JV], out[StepRow.COLUMN]
+    Ja, lu = mats[StepMatrix.JACOBIAN], mats[StepMatrix.LU]
+    task_kind = ints[StepInt.TASK_KIND]
+    comp_kind = ints[StepInt.COMPENSATION_KIND]
+    rows0 = _int_start(StepInt.ROWS, n)
+    piv0 = _int_start(StepInt.PIVOTS, n)
+    rows, piv = ints[rows0 : rows0 + n], ints[piv0 : piv0 + n]
+    y_d0 = _param_start(ControlParam.Y_D, n)
+    kp0 = _param_start(ControlParam.KP, n)
+    kv0 = _param_start(ControlParam.KV, n)
+    fv0 = _param_start(ControlParam.FV, n)
+    fc0 = _param_start(ControlParam.FC, n)
+    sigma00 = _param_start(ControlParam.SIGMA0, n)
+    k00 = _param_start(ControlParam.K0, n)
+    pps0 = _param_start(ControlParam.PSI_PER_SPEED, n)
+    dt = params[_param_start(ControlParam.DT, n)]
+    min_cos_pitch = params[_param_start(ControlParam.MIN_COS_PITCH, n)]
     x = state[0]
     v_last = state[1]
-    tau, u, y, err, z_hat, jdv, rhs, jv = (
-        out[0],
-        out[1],
-        out[2],
-        out[3],
-        out[4],
-        out[5],
-        out[6],
-        out[7],
-    )
-    Ja, lu, lu2 = mats[0], mats[1], mats[2]
+    representation_ok = True
 
-    if task_kind == TASK_POSITION:
+    if task_kind == TaskKind.POSITION:
         for i in range(n):
             r = rows[i]
             y[i] = position[r]
@@ -217,19 +203,22 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
                 Ja[i, j] = J6[r, j]
                 s += dJ6[r, j] * v[j]
             jdv[i] = s
-    else:
-        m = math.sqrt(rotation[2, 2] * rotation[2, 2] + rotation[2, 1] * rotation[2, 1])
-        p = math.atan2(-rotation[2, 0], m)
-        if abs(abs(p) - 0.5 * math.pi) < _GIMBAL_BAND:  # as pinocchio.rpy.matrixToRpy
-            roll = 0.0
-            yaw = math.atan2(-rotation[0, 1], rotation[1, 1])
-        else:
-            yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-            roll = math.atan2(rotation[2, 1], rotation[2, 2])
-        y[0], y[1], y[2] = position[0], position[1], position[2]
-        y[3], y[4], y[5] = roll, p, yaw
-        cp, sp = math.cos(p), math.sin(p)
+    else:  # TaskKind.POSE_RPY
+        # R = Rz(yaw) Ry(pitch) Rx(roll), pitch in [-pi/2, pi/2]: the angles of
+        # pinocchio.rpy.matrixToRpy (Pinocchio 4). Roll from the rows scaled by yaw,
+        # sin(roll) = sy R02 - cy R12 and cos(roll) = cy R11 - sy R01, entries of order 1:
+        # accurate up to the singularity, where R21 and R22 (cos(pitch) times the roll
+        # terms) vanish.
+        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+        pitch = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
         cy, sy = math.cos(yaw), math.sin(yaw)
+        roll = math.atan2(
+            sy * rotation[0, 2] - cy * rotation[1, 2], cy * rotation[1, 1] - sy * rotation[0, 1]
+        )
+        y[0], y[1], y[2] = position[0], position[1], position[2]
+        y[3], y[4], y[5] = roll, pitch, yaw
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        representation_ok = abs(cp) >= min_cos_pitch
         # E^-1 (closed form), rows e0, e1, e2
         e00, e01 = cy / cp, sy / cp
         e10, e11 = -sy, cy
@@ -268,8 +257,8 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         jdv[5] = e20 * h0 + e21 * h1 + h2
     # pose error, angles wrapped to (-pi, pi]
     for i in range(n):
-        e = y_d[i] - y[i]
-        if task_kind == TASK_POSE_RPY and i >= 3:
+        e = params[y_d0 + i] - y[i]
+        if task_kind == TaskKind.POSE_RPY and i >= 3:
             e = e - 2.0 * math.pi * np.rint(e / (2.0 * math.pi))
         err[i] = e
     # rhs = Kp e - Kv J v - Jdot v ;  u = J^-1 rhs
@@ -281,9 +270,10 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
     for i in range(n):
         s = -jdv[i]
         for j in range(n):
-            s += kp[i * n + j] * err[j] - kv[i * n + j] * jv[j]
+            s += params[kp0 + i * n + j] * err[j] - params[kv0 + i * n + j] * jv[j]
         rhs[i] = s
-    _lu_factor(Ja, lu, piv)
+    if not _lu_factor(Ja, lu, piv):
+        return math.inf
     _lu_solve(lu, piv, rhs, u)
     # tau = M u + C v + g + friction term
     for i in range(n):
@@ -291,31 +281,30 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         for j in range(n):
             s += M[i, j] * u[j]
         tau[i] = s
-    if comp_kind == COMP_VISCOUS:
+    if comp_kind == CompensationKind.VISCOUS:
         for i in range(n):
-            tau[i] += fv[i] * v[i]
-    elif comp_kind == COMP_COULOMB:
+            tau[i] += params[fv0 + i] * v[i]
+    elif comp_kind == CompensationKind.COULOMB:
         for i in range(n):
-            tau[i] += fv[i] * v[i] + fc[i] * np.sign(v[i])
-    elif comp_kind == COMP_DAHL_EXACT or comp_kind == COMP_DAHL_EULER:
+            tau[i] += params[fv0 + i] * v[i] + params[fc0 + i] * np.sign(v[i])
+    elif comp_kind == CompensationKind.DAHL_EXACT or comp_kind == CompensationKind.DAHL_EULER:
         for i in range(n):
-            k0v = k0[i] * v[i]
+            k0 = params[k00 + i]
+            k0v = k0 * v[i]
             zh = x[i] - k0v
             z_hat[i] = zh
             v_last[i] = v[i]
-            tau[i] += fv[i] * v[i] + sigma0[i] * zh
-            psi = psi_per_speed[i] * abs(v[i])
-            if comp_kind == COMP_DAHL_EXACT:
-                neg_ah = -psi * dt
-                if neg_ah < -_SERIES_LIMIT:
-                    phi = dt * (math.expm1(neg_ah) / neg_ah)
-                else:
-                    phi = dt * (1.0 + 0.5 * neg_ah)
-                b = k0[i] * u[i] + psi * k0v + v[i]
-                x[i] = math.exp(neg_ah) * x[i] + phi * b
+            tau[i] += params[fv0 + i] * v[i] + params[sigma00 + i] * zh
+            psi = params[pps0 + i] * abs(v[i])
+            if comp_kind == CompensationKind.DAHL_EXACT:
+                x[i] = _relax(x[i], psi, k0 * u[i] + psi * k0v + v[i], dt)
             else:
-                x[i] = x[i] + dt * (k0[i] * u[i] - psi * (x[i] - k0v) + v[i])
-    if task_kind == TASK_POSITION:
-        return _condition_1(Ja, lu, piv, jv)
-    _lu_factor(J6, lu2, piv)
-    return _condition_1(J6, lu2, piv, jv)
+                x[i] = x[i] + dt * (k0 * u[i] - psi * zh + v[i])
+    if not representation_ok:
+        return REPRESENTATION_SINGULAR
+    if task_kind == TaskKind.POSITION:
+        return _condition_1(Ja, lu, piv, col)
+    lu_geometric = mats[StepMatrix.LU_GEOMETRIC]
+    if not _lu_factor(J6, lu_geometric, piv):
+        return math.inf
+    return _condition_1(J6, lu_geometric, piv, col)

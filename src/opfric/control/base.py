@@ -8,21 +8,21 @@ identity is what the Dahl observer's error dynamics (11) rest on, whatever the l
 
 from __future__ import annotations
 
-import warnings
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import StepMatrix, StepRow, step_work_size
 from .._validation import FloatArray, gain_matrix, positive_scalar
-from ..exceptions import ShapeError
+from .._warnings import warn
+from ..exceptions import ShapeError, WrongTypeError
 from ..tasks.base import Task, TaskState
 from .compensation import Compensation, NoCompensation
+from .margins import MarginWarning, discrete_margins
 
-
-class MarginWarning(UserWarning):
-    """A discrete-time margin of the loop is past its documented limit."""
+__all__ = ["MarginWarning", "TaskSpaceController"]
 
 
 class TaskSpaceController(ABC):
@@ -31,13 +31,24 @@ class TaskSpaceController(ABC):
     Args:
         task: the output y = h(q), with ``task.dim == robot.nv``.
         kp: proportional gain, (dim, dim): a scalar, a diagonal or an SPD matrix.
-        kv: derivative gain, (kv_size, kv_size), same forms.
-        kv_size: the size of ``kv`` (task or joint space).
+        kv: derivative gain, same forms, in task space ((dim, dim)) or joint space
+            ((nv, nv)) as ``kv_space`` says.
+        kv_space: ``"task"`` or ``"joint"``: where the law applies ``kv``.
         compensation: the friction compensation (default :class:`NoCompensation`).
         dt: sampling period [s].
         check_margins: warn at :meth:`reset` when a discrete-time margin of the observer
-            (:func:`~opfric.control.certificate.discrete_margins`) is past its limit.
+            (:func:`~opfric.control.margins.discrete_margins`) is past its limit.
+
+    Raises:
+        WrongTypeError: ``task`` is not a :class:`~opfric.tasks.Task` or ``compensation``
+            not a :class:`Compensation` (a friction model is not one: wrap it, e.g.
+            ``DahlObserver(model, k0)``).
+        ShapeError: the compensation is for another number of joints.
+        GainError, NonFiniteError: a gain or ``dt`` is not valid.
     """
+
+    #: the arithmetic of :meth:`step`: ``"numpy"``, or ``"numba"`` for a compiled law
+    backend: str = "numpy"
 
     def __init__(
         self,
@@ -45,17 +56,29 @@ class TaskSpaceController(ABC):
         *,
         kp: ArrayLike,
         kv: ArrayLike,
-        kv_size: int,
+        kv_space: Literal["task", "joint"],
         compensation: Compensation | None,
         dt: float,
         check_margins: bool,
     ) -> None:
+        if not isinstance(task, Task):
+            raise WrongTypeError(
+                "task", task, "Task (e.g. opfric.PositionTask(robot) or opfric.PoseTask(robot))"
+            )
+        if compensation is not None and not isinstance(compensation, Compensation):
+            raise WrongTypeError(
+                "compensation",
+                compensation,
+                "Compensation (NoCompensation(), ViscousCompensation(fv), "
+                "ViscousCoulombCompensation(fv, fc), DahlObserver(dahl, k0), "
+                "LuGreObserver(lugre, k0)); a friction model is wrapped by one of them",
+            )
         self.task = task
         self.robot = task.robot
         n = task.dim
         self._kp = gain_matrix("kp", kp, n)  # (n, n)
-        self._kv_size = kv_size
-        self._kv = gain_matrix("kv", kv, kv_size)
+        self._kv_size = n if kv_space == "task" else self.robot.nv
+        self._kv = gain_matrix("kv", kv, self._kv_size)
         self.compensation = compensation if compensation is not None else NoCompensation()
         if self.compensation.n_joints not in (None, self.robot.nv):
             raise ShapeError(
@@ -64,12 +87,16 @@ class TaskSpaceController(ABC):
                 f"parameters for the robot's {self.robot.nv} joints",
             )
         self.dt = positive_scalar("dt", dt)
-        self.check_margins = check_margins
+        self.check_margins = bool(check_margins)
         self.y_desired: FloatArray | None = None
         self.q_desired: FloatArray | None = None
+        self._q_reset: FloatArray | None = None
         self._last_state: TaskState | None = None
-        # results of the last step, rows: tau, u, y, ytilde, z_hat, then scratch
-        self._out = np.zeros((8, n))
+        # results of the last step and scratch: the StepRow rows, then StepMatrix matrices
+        self._work = np.zeros(step_work_size(n))
+        rows = int(StepRow.COUNT) * n
+        self._out = self._work[:rows].reshape(StepRow.COUNT, n)
+        self._mats = self._work[rows:].reshape(StepMatrix.COUNT, n, n)
 
     # --- gains ----------------------------------------------------------------------------
 
@@ -101,25 +128,25 @@ class TaskSpaceController(ABC):
     @property
     def last_output(self) -> FloatArray:
         """y = h(q) at the last step, shape (dim,)."""
-        row: FloatArray = self._out[2]
+        row: FloatArray = self._out[StepRow.Y]
         return row
 
     @property
     def last_error(self) -> FloatArray:
         """The pose error y_d - y at the last step, shape (dim,)."""
-        row: FloatArray = self._out[3]
+        row: FloatArray = self._out[StepRow.ERROR]
         return row
 
     @property
     def last_u(self) -> FloatArray:
         """The joint acceleration u the last step commanded [rad/s^2], shape (nv,)."""
-        row: FloatArray = self._out[1]
+        row: FloatArray = self._out[StepRow.U]
         return row
 
     @property
     def last_z_hat(self) -> FloatArray:
         """The friction state estimate used in the last torque, shape (state_dim,)."""
-        row: FloatArray = self._out[4, : self.compensation.state_dim]
+        row: FloatArray = self._out[StepRow.Z_HAT, : self.compensation.state_dim]
         return row
 
     @property
@@ -141,7 +168,7 @@ class TaskSpaceController(ABC):
             SingularityError: the target's configuration is singular.
         """
         y_d = self.task.check_output(y_desired, "y_desired")
-        guess = q_guess if q_guess is not None else getattr(self, "_q_reset", None)
+        guess = q_guess if q_guess is not None else self._q_reset
         self.q_desired = self.task.inverse_kinematics(y_d, guess)
         self.y_desired = y_d
         self._pack()
@@ -149,25 +176,39 @@ class TaskSpaceController(ABC):
     def reset(
         self, q: ArrayLike, v: ArrayLike | None = None, *, z_hat0: ArrayLike | None = None
     ) -> None:
-        """Start a run at ``(q, v)`` (``v`` defaults to rest), with estimate ``z_hat0``."""
+        """Start a run at ``(q, v)`` (``v`` defaults to rest), with estimate ``z_hat0``.
+
+        When this returns the controller is ready for a real-time loop: a compiled step
+        has been compiled (or loaded from numba's cache) at construction, and
+        :meth:`step` allocates nothing that it keeps.
+
+        Warns:
+            MarginWarning: a discrete-time margin of the observer is past its limit
+                (with ``check_margins``).
+        """
         qq = self.robot.check_q(q)
         vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
         self._q_reset = qq
         self.compensation.reset(vv, z_hat0)
-        self._out[4, : self.compensation.state_dim] = self.compensation.z_hat
+        self._out[StepRow.Z_HAT, : self.compensation.state_dim] = self.compensation.z_hat
         self._pack()
-        if self.check_margins and self.compensation.state_dim:
-            from .certificate import discrete_margins
-
+        if self.check_margins:
             margins = discrete_margins(self, qq)
             for message in margins.warnings if margins is not None else []:
-                warnings.warn(message, MarginWarning, stacklevel=2)
+                warn(MarginWarning(message))
 
     # --- the control step ---------------------------------------------------------------
 
     @abstractmethod
-    def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """One sample: the torque [N m] for measured ``(q, v)``; advances the state."""
+    def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
+        """One sample: the torque [N m] for measured ``(q, v)``; advances the state.
+
+        Args:
+            q: measured configuration, (nq,).
+            v: measured joint velocity [rad/s], (nv,).
+            out: if given, an array of shape (nv,) the torque is written into and
+                returned (no new array); else a new array.
+        """
 
     def _advance(self, v: FloatArray, u: FloatArray, state: TaskState, error: FloatArray) -> None:
         """After the torque: record the step and advance the compensation over ``dt``.
@@ -176,10 +217,18 @@ class TaskSpaceController(ABC):
         """
         comp, out = self.compensation, self._out
         if comp.state_dim:
-            out[4, : comp.state_dim] = comp.z_hat
+            out[StepRow.Z_HAT, : comp.state_dim] = comp.z_hat
         comp.advance(v, u, self.dt)
         self._last_state = state
-        out[1], out[2], out[3] = u, state.y, error
+        out[StepRow.U], out[StepRow.Y], out[StepRow.ERROR] = u, state.y, error
+
+    def _result(self, tau: FloatArray, out: FloatArray | None) -> FloatArray:
+        """The torque of the NumPy path, recorded, in ``out`` if given."""
+        self._out[StepRow.TAU] = tau
+        if out is None:
+            return tau
+        out[:] = tau
+        return out
 
     def check_singularity(self, q: FloatArray) -> None:
         """Raise :class:`SingularityError` if the last step's configuration is singular

@@ -1,22 +1,14 @@
-"""Stability certificate of the Dahl-observer loop at a configuration (EQUATIONS.md).
+"""Stability certificate of the Dahl-observer loop at a configuration (docs/theory.md).
 
 Continuous time: the bound (14) on alpha, the matrix Q of the Lyapunov derivative and
-the observer's proven decay rate
+the observer's proven decay rates. Discrete time: the margins of
+:mod:`opfric.control.margins`.
 
-    c2 = lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(Sigma0 K0^-1).
+A note on (14). Along (11)-(12) the function
 
-Discrete time (what decides whether a digital loop at ``dt`` can work at all), per joint:
+    V = 1/2 qd'J'J qd + 1/2 ytilde' Kp ytilde + alpha/2 ztilde' Sigma0 K0^-1 ztilde
 
-- the observer's correction per sample ``K0_i (M^-1)_ii sigma0_i dt``: at rest the
-  sampled error dynamics (11) contract by about ``1 - K0 M^-1 Sigma0 dt`` per sample, so
-  this must stay below :data:`OBSERVER_GAIN_LIMIT` (1: no sign flip from one sample to
-  the next; 2 is the stability edge);
-- the presliding mode ``sqrt(sigma0_i (M^-1)_ii) dt`` [rad per sample]: the bristle
-  stiffness on the joint's inertia rings at ``sqrt(sigma0 / m)``; a loop that samples it
-  fewer than about six times per period, i.e. past :data:`PRESLIDING_MODE_LIMIT` (1 rad
-  per sample), cannot follow it.
-
-A note on (14). Along (11)-(12) the function V of EQUATIONS.md has
+has
 
     dV/dt = -qd'J'Kv J qd + qd'J'J M^-1 Sigma0 ztilde
             - alpha ztilde'Sigma0 K0^-1 Psi ztilde - alpha ztilde'Sigma0 M^-1 Sigma0 ztilde
@@ -29,8 +21,30 @@ A note on (14). Along (11)-(12) the function V of EQUATIONS.md has
 and Q > 0 if and only if ``alpha > c^2 / (4 l_v l_s)`` (:attr:`Certificate.alpha_min`): a
 lower bound, where the paper prints the upper bound (14),
 ``alpha < 2 sqrt(l_s l_v) / c`` (:attr:`Certificate.alpha_max`), obtained with alpha on
-the cross term and not on ``l_s``. Both hold together exactly when ``alpha_max > 1``;
-the certificate reports both and computes Q as derived here.
+the cross term and not on ``l_s``. Both hold together exactly when ``alpha_max > 1``.
+
+What :attr:`Certificate.holds` means. By the derivation above any alpha above
+``alpha_min`` makes Q positive definite, at every configuration where J is not singular:
+Q > 0 alone is true by construction and says nothing about the loop. The certificate
+therefore holds only when an alpha satisfies *both* bounds, as the paper states its
+result, and the discrete margins of the loop at its ``dt`` are within their limits;
+otherwise :attr:`Certificate.reason` says which condition failed, with its numbers. With
+the paper's own gains on the Pelican, ``alpha_max`` (0.98) is below ``alpha_min``
+(1.04): the loop converges in simulation, but (14) does not certify it.
+
+Two observer rates, and the gains of :func:`observer_gains_for_rate`. Along (11), with
+``W = Sigma0 K0^-1`` and ``V0 = 1/2 ztilde' W ztilde``, ``dV0/dt <= -ztilde' Sigma0 M^-1
+Sigma0 ztilde``. The paper bounds numerator and weight separately,
+``c2 = lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(W)`` (:attr:`Certificate.c2`), a
+worst case that pairs the stiffest joint's weight with the softest direction of
+``Sigma0 M^-1 Sigma0``. The same V0 proves the sharper rate
+``c2_sharp = lambda_min(W^-1/2 Sigma0 M^-1 Sigma0 W^-1/2)``
+``= lambda_min((K0 Sigma0)^1/2 M^-1 (K0 Sigma0)^1/2)`` (:attr:`Certificate.c2_sharp`),
+the slowest mode of (11) at rest, ``c2 <= c2_sharp``. :func:`observer_gains_for_rate`
+sets the *diagonal* of ``K0 M^-1 Sigma0`` to the rate asked for, joint by joint;
+``c2_sharp`` is that matrix's smallest eigenvalue, below the rate wherever the joints are
+coupled through ``M^-1``, and ``c2`` is smaller still when the joints' ``sigma0^2
+(M^-1)_ii`` differ (on ur10 with the Pelican's friction copied: 60/s asked, c2 = 0.09/s).
 """
 
 from __future__ import annotations
@@ -41,19 +55,21 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, positive_per_joint, positive_scalar
-from ..exceptions import InvalidInputError
+from ..exceptions import InvalidInputError, WrongTypeError
 from ..friction.dahl import DahlFriction
+from ..friction.lugre import LuGreFriction
 from ..robot import Robot
-from .base import TaskSpaceController
-from .compensation import Compensation
+from .compensation import ObserverGains
 from .controller import ResolvedAccelerationController
-from .dahl_observer import DahlObserver
-from .lugre_observer import LuGreObserver
+from .margins import margins_at
 
-#: limit of K0_i (M^-1)_ii sigma0_i dt
-OBSERVER_GAIN_LIMIT = 1.0
-#: limit of sqrt(sigma0_i (M^-1)_ii) dt [rad per sample]
-PRESLIDING_MODE_LIMIT = 1.0
+__all__ = [
+    "Certificate",
+    "certificate",
+    "observer_gains_for_rate",
+    "observer_rate",
+    "sharp_observer_rate",
+]
 
 
 @dataclass(frozen=True)
@@ -61,44 +77,54 @@ class Certificate:
     """What theory says about the loop at one configuration.
 
     Attributes:
+        holds: whether an alpha satisfies both bounds (``alpha_min < alpha < alpha_max``,
+            so Q is positive definite under the paper's (14)) and every discrete margin
+            is within its limit (see the module docstring).
+        reason: why it holds, or every condition that fails, with its numbers.
         alpha_max: the bound (14) on alpha, as printed in the paper.
         alpha_min: the bound above which Q is positive definite (see the module's note).
-        alpha: the alpha used for ``Q`` (default: the geometric mean of ``alpha_min`` and
-            ``alpha_max`` when ``alpha_min < alpha_max``, else ``2 alpha_min``).
+        alpha: the alpha used for ``Q``: the one given, else the geometric mean of
+            ``alpha_min`` and ``alpha_max`` when ``alpha_min < alpha_max``, else
+            ``alpha_max`` (the largest (14) allows: ``Q`` is then not positive definite).
         Q: the 2x2 matrix with ``dV/dt <= -[|qd|, |ztilde|] Q [|qd|, |ztilde|]'``.
-        q_positive_definite: whether ``Q`` is positive definite.
-        c2: the observer's proven exponential rate [1/s] (``|ztilde| <= c1 exp(-c2 t)``).
+        q_positive_definite: whether ``Q`` is positive definite at ``alpha``.
+        c2: the observer's proven exponential rate as the paper states it [1/s]
+            (``|ztilde| <= c1 exp(-c2 t)``).
+        c2_sharp: the sharper rate the same Lyapunov function proves [1/s], the slowest
+            mode of (11) at rest; ``c2 <= c2_sharp``.
         observer_gain_per_sample: ``K0_i (M^-1)_ii sigma0_i dt`` per joint.
         presliding_mode_per_sample: ``sqrt(sigma0_i (M^-1)_ii) dt`` per joint [rad].
         warnings: one sentence per margin past its limit, naming the joint and a value
             that would work.
     """
 
+    holds: bool
+    reason: str
     alpha_max: float
     alpha_min: float
     alpha: float
     Q: FloatArray
     q_positive_definite: bool
     c2: float
+    c2_sharp: float
     observer_gain_per_sample: FloatArray
     presliding_mode_per_sample: FloatArray
     warnings: list[str] = field(default_factory=list)
 
 
 def observer_rate(mass_matrix: FloatArray, sigma0: FloatArray, k0: FloatArray) -> float:
-    """c2 = lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(Sigma0 K0^-1) [1/s]."""
+    """c2 = lambda_min(Sigma0 M^-1 Sigma0) / lambda_max(Sigma0 K0^-1) [1/s], as the paper."""
     s = np.diag(sigma0)
     lam_min = float(np.linalg.eigvalsh(s @ np.linalg.solve(mass_matrix, s)).min())
     return lam_min / float(np.max(sigma0 / k0))
 
 
-def observer_parameters(comp: Compensation) -> tuple[FloatArray, FloatArray] | None:
-    """``(sigma0, k0)`` of an observer compensation, or ``None`` for another one."""
-    if isinstance(comp, DahlObserver):
-        return comp.dahl.sigma0, comp.k0
-    if isinstance(comp, LuGreObserver):
-        return comp.lugre.sigma0, comp.k0
-    return None
+def sharp_observer_rate(mass_matrix: FloatArray, sigma0: FloatArray, k0: FloatArray) -> float:
+    """``lambda_min((K0 Sigma0)^1/2 M^-1 (K0 Sigma0)^1/2)`` [1/s]: the rate the Lyapunov
+    function ``1/2 ztilde' Sigma0 K0^-1 ztilde`` proves for (11) (module docstring)."""
+    d = np.sqrt(k0 * sigma0)
+    scaled = d[:, None] * np.linalg.inv(mass_matrix) * d[None, :]
+    return float(np.linalg.eigvalsh(0.5 * (scaled + scaled.T)).min())
 
 
 def observer_gains_for_rate(
@@ -107,8 +133,16 @@ def observer_gains_for_rate(
     """Observer gains K0 giving each joint the error decay ``rate`` [1/s] at ``q``.
 
     At rest (11) is ``d/dt ztilde = -K0 M^-1 Sigma0 ztilde``; taking only the diagonal
-    of ``M^-1``, ``K0_i = rate / ((M^-1)_ii sigma0_i)`` [s rad/(kg m^2)]. A starting
-    point for arms without identified gains; check it with :func:`certificate`.
+    of ``M^-1``, ``K0_i = rate / ((M^-1)_ii sigma0_i)`` [s rad/(kg m^2)]: the diagonal of
+    ``K0 M^-1 Sigma0`` is then ``rate``. Its smallest eigenvalue (the certificate's
+    ``c2_sharp``) is below ``rate`` when the joints are coupled, and the paper's ``c2``
+    lower still (see the module docstring). A starting point for arms without identified
+    gains; check it with :func:`certificate`.
+
+    Raises:
+        GainError: ``rate`` is not a positive number or ``sigma0`` not positive.
+        ShapeError, NonFiniteError: ``q`` or ``sigma0`` has the wrong shape or is not
+            finite.
     """
     rate = positive_scalar("rate", rate)
     s0 = positive_per_joint("sigma0", sigma0, robot.nv)
@@ -117,54 +151,50 @@ def observer_gains_for_rate(
     return gains
 
 
-@dataclass(frozen=True)
-class DiscreteMargins:
-    """The discrete-time margins of an observer sampled every ``dt`` (module docstring).
-
-    Attributes:
-        observer_gain_per_sample: ``K0_i (M^-1)_ii sigma0_i dt`` per joint.
-        presliding_mode_per_sample: ``sqrt(sigma0_i (M^-1)_ii) dt`` per joint [rad].
-        warnings: one sentence per margin past its limit, naming the joint and a value
-            that would work.
-    """
-
-    observer_gain_per_sample: FloatArray
-    presliding_mode_per_sample: FloatArray
-    warnings: list[str]
-
-
-def _margins(
-    robot: Robot, m_inv_diag: FloatArray, sigma0: FloatArray, gains: FloatArray, dt: float
-) -> tuple[FloatArray, FloatArray, list[str]]:
-    gain = gains * m_inv_diag * sigma0 * dt
-    mode = np.sqrt(sigma0 * m_inv_diag) * dt
-    messages = []
-    names = robot.joint_names
-    for i in np.flatnonzero(gain > OBSERVER_GAIN_LIMIT):
-        k_ok = 0.5 * OBSERVER_GAIN_LIMIT / (m_inv_diag[i] * sigma0[i] * dt)
-        messages.append(
-            f"joint {names[i]!r}: observer correction per sample K0 (M^-1)_ii sigma0 dt = "
-            f"{gain[i]:.3g} > {OBSERVER_GAIN_LIMIT}; k0[{i}] = {k_ok:.3g} would work"
+def _gains(
+    controller: ResolvedAccelerationController,
+    friction: DahlFriction | LuGreFriction | None,
+    k0: ArrayLike | None,
+) -> ObserverGains:
+    """Sigma0 and K0: the controller's observer's, else those given."""
+    known = controller.compensation.observer_gains()
+    if known is not None:
+        return known
+    if friction is None or k0 is None:
+        raise InvalidInputError(
+            f"certificate() needs a DahlObserver or LuGreObserver compensation, or friction= "
+            f"and k0=; got compensation {controller.compensation!r}"
         )
-    for i in np.flatnonzero(mode > PRESLIDING_MODE_LIMIT):
-        dt_ok = 0.5 * PRESLIDING_MODE_LIMIT / np.sqrt(sigma0[i] * m_inv_diag[i])
-        messages.append(
-            f"joint {names[i]!r}: presliding mode sqrt(sigma0 (M^-1)_ii) dt = {mode[i]:.3g} rad "
-            f"per sample > {PRESLIDING_MODE_LIMIT}; dt = {dt_ok:.3g} s would work"
+    if not isinstance(friction, DahlFriction | LuGreFriction):
+        raise WrongTypeError("friction", friction, "DahlFriction or LuGreFriction (its sigma0)")
+    nv = controller.robot.nv
+    if friction.n_joints != nv:
+        raise InvalidInputError(
+            f"friction {friction!r} is for {friction.n_joints} joints; the robot has {nv}"
         )
-    return gain, mode, messages
+    return ObserverGains(friction.sigma0, positive_per_joint("k0", k0, nv))
 
 
-def discrete_margins(controller: TaskSpaceController, q: ArrayLike) -> DiscreteMargins | None:
-    """The discrete-time margins of ``controller``'s observer at ``q`` (``None`` without an
-    observer). They hold for any law that feeds the observer the acceleration it commands."""
-    known = observer_parameters(controller.compensation)
-    if known is None:
-        return None
-    sigma0, gains = known
-    robot = controller.robot
-    m_inv_diag = np.diag(np.linalg.inv(robot.mass_matrix(robot.check_q(q))))
-    return DiscreteMargins(*_margins(robot, m_inv_diag, sigma0, gains, controller.dt))
+def _alpha_and_reasons(
+    alpha: float | None, alpha_min: float, alpha_max: float
+) -> tuple[float, list[str]]:
+    """The alpha for Q, and what fails about the bounds (module docstring)."""
+    if alpha is None:
+        if alpha_min < alpha_max:
+            return float(np.sqrt(alpha_min * alpha_max)), []
+        return alpha_max, [
+            f"no alpha satisfies both bounds: Q > 0 needs alpha > alpha_min = {alpha_min:.3g} "
+            f"and the paper's (14) alpha < alpha_max = {alpha_max:.3g}"
+        ]
+    a = positive_scalar("alpha", alpha)
+    reasons = []
+    if not a > alpha_min:
+        reasons.append(
+            f"alpha = {a:.3g} <= alpha_min = {alpha_min:.3g}: Q is not positive definite"
+        )
+    if not a < alpha_max:
+        reasons.append(f"alpha = {a:.3g} >= alpha_max = {alpha_max:.3g}, past the paper's (14)")
+    return a, reasons
 
 
 def certificate(
@@ -172,36 +202,31 @@ def certificate(
     q: ArrayLike,
     *,
     alpha: float | None = None,
-    friction: DahlFriction | None = None,
+    friction: DahlFriction | LuGreFriction | None = None,
     k0: ArrayLike | None = None,
 ) -> Certificate:
     """The stability certificate of ``controller`` at configuration ``q``.
 
-    Sigma0 and K0 come from the controller's :class:`DahlObserver`; for another
-    compensation, pass the plant's ``friction`` and the ``k0`` an observer would use.
-    The Lyapunov part (14) is that of the resolved-acceleration law (7).
+    Sigma0 and K0 come from the controller's observer
+    (:meth:`~opfric.control.Compensation.observer_gains`); for a static compensation,
+    pass the plant's ``friction`` and the ``k0`` an observer would use. The Lyapunov part
+    (14) is that of the resolved-acceleration law (7). Read :attr:`Certificate.holds` and
+    :attr:`Certificate.reason`: the module docstring says what they mean.
 
     Raises:
         InvalidInputError: no Sigma0/K0 to certify with, or not a resolved-acceleration
             controller.
+        WrongTypeError: ``friction`` has no ``sigma0`` (not Dahl or LuGre).
+        GainError: ``k0`` or ``alpha`` is not positive.
+        ShapeError, NonFiniteError: ``q`` or ``k0`` has the wrong shape or is not finite.
     """
     if not isinstance(controller, ResolvedAccelerationController):
         raise InvalidInputError(
             f"certificate() is that of the resolved-acceleration law (7); got "
             f"{type(controller).__name__} (use discrete_margins() for its observer)"
         )
-    comp = controller.compensation
-    known = observer_parameters(comp)
-    if known is not None:
-        sigma0, gains = known
-    elif friction is not None and k0 is not None:
-        sigma0, gains = friction.sigma0, np.asarray(k0, dtype=float)
-    else:
-        raise InvalidInputError(
-            f"certificate() needs a DahlObserver or LuGreObserver compensation, or friction= "
-            f"and k0=; "
-            f"got compensation {comp!r}"
-        )
+    gains = _gains(controller, friction, k0)
+    sigma0 = gains.sigma0
     robot, task = controller.robot, controller.task
     qq = robot.check_q(q)
     M = robot.mass_matrix(qq)
@@ -212,26 +237,41 @@ def certificate(
     jkj = J.T @ controller.kv @ J
     lam_kv = float(np.linalg.eigvalsh(0.5 * (jkj + jkj.T)).min())
     coupling = float(np.linalg.norm(J.T @ J @ m_inv @ s, 2))
-    alpha_max = 2.0 * np.sqrt(lam_s * lam_kv) / coupling
-    alpha_min = coupling**2 / (4.0 * lam_kv * lam_s)
-    if alpha is not None:
-        a = float(alpha)
-    elif alpha_min < alpha_max:
-        a = float(np.sqrt(alpha_min * alpha_max))
+    reasons = []
+    if lam_kv > 0.0:
+        alpha_max = 2.0 * np.sqrt(lam_s * lam_kv) / coupling
+        alpha_min = coupling**2 / (4.0 * lam_kv * lam_s)
     else:
-        a = 2.0 * alpha_min
+        alpha_max, alpha_min = 0.0, np.inf
+        reasons.append(f"J'Kv J is singular at q (smallest eigenvalue {lam_kv:.3g})")
+    a, alpha_reasons = _alpha_and_reasons(alpha, float(alpha_min), float(alpha_max))
+    reasons += alpha_reasons
     Q = np.array([[lam_kv, -0.5 * coupling], [-0.5 * coupling, a * lam_s]])
     pd = bool(np.linalg.eigvalsh(Q).min() > 0)
-    c2 = observer_rate(M, sigma0, gains)
-    gain, mode, messages = _margins(robot, np.diag(m_inv), sigma0, gains, controller.dt)
+    if not pd and not reasons:
+        reasons.append("Q is not positive definite at alpha (rounding at the bound)")
+    margins = margins_at(robot, np.diag(m_inv), gains, controller.dt)
+    if margins.warnings:
+        margin_text = "; ".join(margins.warnings)
+        reasons.append(f"discrete margins at dt = {controller.dt:g} s: {margin_text}")
+    holds = not reasons
+    reason = (
+        f"alpha = {a:.3g} lies between alpha_min = {alpha_min:.3g} and alpha_max = "
+        f"{alpha_max:.3g}: Q is positive definite, and the discrete margins hold"
+        if holds
+        else "; ".join(reasons)
+    )
     return Certificate(
+        holds=holds,
+        reason=reason,
         alpha_max=float(alpha_max),
         alpha_min=float(alpha_min),
         alpha=a,
         Q=Q,
         q_positive_definite=pd,
-        c2=c2,
-        observer_gain_per_sample=gain,
-        presliding_mode_per_sample=mode,
-        warnings=messages,
+        c2=observer_rate(M, sigma0, gains.k0),
+        c2_sharp=sharp_observer_rate(M, sigma0, gains.k0),
+        observer_gain_per_sample=margins.observer_gain_per_sample,
+        presliding_mode_per_sample=margins.presliding_mode_per_sample,
+        warnings=margins.warnings,
     )

@@ -1,6 +1,6 @@
 """Friction compensations: the friction torque a controller adds, and its state.
 
-The controllers of EQUATIONS.md differ only in the friction term they add to
+The controllers of docs/theory.md differ only in the friction term they add to
 ``M u + C qd + g``:
 
     (7)-(9)  Fv qd + Sigma0 zhat       (:class:`~opfric.control.DahlObserver`)
@@ -10,7 +10,10 @@ The controllers of EQUATIONS.md differ only in the friction term they add to
 
 A :class:`Compensation` gives that term with :meth:`~Compensation.torque`, and the
 controller, which alone owns it, advances its state once per sample with
-:meth:`~Compensation.advance`.
+:meth:`~Compensation.advance`. A static law (:class:`StaticCompensation`) cancels a
+static friction model: it adds that model's torque, so (17) and (18) are the models
+:class:`~opfric.friction.ViscousCoulombFriction` and
+:class:`~opfric.friction.ViscousFriction` with the controller's parameters.
 """
 
 from __future__ import annotations
@@ -21,39 +24,45 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import CompensationKind, CompensationSpec, FrictionKind
 from .._overrides import overrides
 from .._validation import FloatArray, as_vector
-from ..friction.base import EMPTY_STATE, joint_parameters
+from ..exceptions import InvalidInputError, WrongTypeError
+from ..friction.base import EMPTY_STATE, FrictionModel
+from ..friction.coulomb import ViscousCoulombFriction
+from ..friction.viscous import ViscousFriction
 
 __all__ = [
     "Compensation",
+    "CompensationSpec",
     "KernelSpec",
     "NoCompensation",
+    "ObserverGains",
+    "StaticCompensation",
     "ViscousCompensation",
     "ViscousCoulombCompensation",
 ]
 
+#: the former name of :class:`~opfric._kernel_spec.CompensationSpec`
+KernelSpec = CompensationSpec
 
-#: kinds of compensation the compiled control step knows (opfric.control._kernel)
-COMP_NONE, COMP_VISCOUS, COMP_COULOMB, COMP_DAHL_EXACT, COMP_DAHL_EULER = range(5)
-_NO_PARAMETERS: FloatArray = np.zeros(0)
+# the compensation kind that cancels each static friction kind
+_CANCELS = {
+    FrictionKind.VISCOUS: CompensationKind.VISCOUS,
+    FrictionKind.COULOMB: CompensationKind.COULOMB,
+}
 
 
-class KernelSpec(NamedTuple):
-    """What the compiled control step needs of a compensation.
+class ObserverGains(NamedTuple):
+    """What the error dynamics (11) of an observer depend on.
 
-    ``state`` is the compensation's live state, rows ``x`` and ``v_last`` of shape
-    (2, n), updated in place by the compiled step (``None`` for static ones); unused
-    parameters are empty arrays.
+    Attributes:
+        sigma0: the bristle stiffnesses ``Sigma0`` it assumes [N m/rad], shape (n,).
+        k0: the diagonal of its gain ``K0`` [s rad/(kg m^2)], shape (n,).
     """
 
-    kind: int
-    fv: FloatArray = _NO_PARAMETERS
-    fc: FloatArray = _NO_PARAMETERS
-    sigma0: FloatArray = _NO_PARAMETERS
-    k0: FloatArray = _NO_PARAMETERS
-    psi_per_speed: FloatArray = _NO_PARAMETERS
-    state: FloatArray | None = None
+    sigma0: FloatArray
+    k0: FloatArray
 
 
 class Compensation(ABC):
@@ -114,7 +123,12 @@ class Compensation(ABC):
         """
         return None
 
-    def kernel_spec(self) -> KernelSpec | None:
+    def observer_gains(self) -> ObserverGains | None:
+        """``(Sigma0, K0)`` of an observer's error dynamics (11), or ``None`` for a law
+        without a friction state (the discrete margins and the certificate read them)."""
+        return None
+
+    def kernel_spec(self) -> CompensationSpec | None:
         """What the compiled control step needs, or ``None`` if it does not know this
         compensation (the controller then runs its NumPy path)."""
         return None
@@ -135,14 +149,65 @@ class NoCompensation(Compensation):
         """Zeros of the shape of ``v`` [N m]."""
         return np.zeros(np.shape(v))
 
-    def kernel_spec(self) -> KernelSpec | None:
+    def kernel_spec(self) -> CompensationSpec | None:
+        """The compiled step's ``NONE`` kind (``None`` for a subclass with its own maths)."""
         if overrides(self, NoCompensation, "torque", "advance"):
             return None  # a subclass with its own maths runs the NumPy path
-        return KernelSpec(kind=COMP_NONE)
+        return CompensationSpec(kind=CompensationKind.NONE)
 
 
-class ViscousCompensation(Compensation):
-    """Viscous compensation (18): ``tau_f = Fv qd``.
+class StaticCompensation(Compensation):
+    """Cancels a static friction model: ``tau_f = f(v)``, the model's torque.
+
+    Args:
+        model: a friction model without state (``state_dim == 0``), with the
+            controller's parameters.
+
+    Raises:
+        WrongTypeError: ``model`` is not a :class:`~opfric.friction.FrictionModel`.
+        InvalidInputError: ``model`` has a state (use an observer for it).
+    """
+
+    def __init__(self, model: FrictionModel) -> None:
+        if not isinstance(model, FrictionModel):
+            raise WrongTypeError("model", model, "a static FrictionModel (e.g. ViscousFriction)")
+        if model.state_dim:
+            raise InvalidInputError(
+                f"a static compensation cancels a friction model without state; {model!r} "
+                "has one: use DahlObserver or LuGreObserver"
+            )
+        self._model = model
+
+    @property
+    def model(self) -> FrictionModel:
+        """The friction model it cancels."""
+        return self._model
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints, that of the model."""
+        return self._model.n_joints
+
+    def torque(self, v: FloatArray) -> FloatArray:
+        """The model's friction torque ``f(v)`` [N m], shape (n,)."""
+        return self._model.force(EMPTY_STATE, v)
+
+    def kernel_spec(self) -> CompensationSpec | None:
+        """The compiled step's kind that cancels the model's kind, with its parameters
+        (``None`` if the compiled step does not know the model, or for a subclass that
+        redefines the maths)."""
+        spec = self._model.kernel_spec()
+        if spec is None or overrides(self, StaticCompensation, "torque", "advance"):
+            return None
+        kind = _CANCELS.get(spec.kind)
+        return None if kind is None else CompensationSpec(kind=kind, fv=spec.fv, fc=spec.fc)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._model!r})"
+
+
+class ViscousCompensation(StaticCompensation):
+    """Viscous compensation (18): ``tau_f = Fv qd``, cancelling ``ViscousFriction(fv)``.
 
     Args:
         fv: Viscous coefficients ``fv_i >= 0`` [N m s/rad], a scalar or shape (n,).
@@ -156,35 +221,21 @@ class ViscousCompensation(Compensation):
     """
 
     def __init__(self, fv: ArrayLike, *, n_joints: int | None = None) -> None:
-        self._n, params = joint_parameters({"fv": fv}, allow_zero={"fv"}, n_joints=n_joints)
-        self._fv = params["fv"]  # (n,) [N m s/rad]
-
-    @property
-    def n_joints(self) -> int:
-        """Number of joints."""
-        return self._n
+        self._viscous = ViscousFriction(fv, n_joints=n_joints)
+        super().__init__(self._viscous)
 
     @property
     def fv(self) -> FloatArray:
         """Viscous coefficients [N m s/rad], read-only, shape (n,)."""
-        return self._fv
-
-    def torque(self, v: FloatArray) -> FloatArray:
-        """``Fv v`` [N m], shape (n,): the friction term of (18)."""
-        result: FloatArray = self._fv * v
-        return result
-
-    def kernel_spec(self) -> KernelSpec | None:
-        if overrides(self, ViscousCompensation, "torque", "advance"):
-            return None
-        return KernelSpec(kind=COMP_VISCOUS, fv=self._fv)
+        return self._viscous.fv
 
     def __repr__(self) -> str:
-        return f"ViscousCompensation(fv={self._fv.tolist()})"
+        return f"ViscousCompensation(fv={self.fv.tolist()})"
 
 
-class ViscousCoulombCompensation(Compensation):
-    """Viscous + Coulomb compensation (17): ``tau_f = Fv qd + Fc sign(qd)``.
+class ViscousCoulombCompensation(StaticCompensation):
+    """Viscous + Coulomb compensation (17): ``tau_f = Fv qd + Fc sign(qd)``, cancelling
+    ``ViscousCoulombFriction(fv, fc)``.
 
     ``sign(0) = 0``: at rest it adds no torque, so presliding friction can hold the arm.
 
@@ -200,36 +251,18 @@ class ViscousCoulombCompensation(Compensation):
     """
 
     def __init__(self, fv: ArrayLike, fc: ArrayLike, *, n_joints: int | None = None) -> None:
-        self._n, params = joint_parameters(
-            {"fv": fv, "fc": fc}, allow_zero={"fv"}, n_joints=n_joints
-        )
-        self._fv = params["fv"]  # (n,) [N m s/rad]
-        self._fc = params["fc"]  # (n,) [N m]
-
-    @property
-    def n_joints(self) -> int:
-        """Number of joints."""
-        return self._n
+        self._viscous_coulomb = ViscousCoulombFriction(fv, fc, n_joints=n_joints)
+        super().__init__(self._viscous_coulomb)
 
     @property
     def fv(self) -> FloatArray:
         """Viscous coefficients [N m s/rad], read-only, shape (n,)."""
-        return self._fv
+        return self._viscous_coulomb.fv
 
     @property
     def fc(self) -> FloatArray:
         """Coulomb levels [N m], read-only, shape (n,)."""
-        return self._fc
-
-    def torque(self, v: FloatArray) -> FloatArray:
-        """``Fv v + Fc sign(v)`` [N m], shape (n,): the friction term of (17)."""
-        result: FloatArray = self._fv * v + self._fc * np.sign(v)
-        return result
-
-    def kernel_spec(self) -> KernelSpec | None:
-        if overrides(self, ViscousCoulombCompensation, "torque", "advance"):
-            return None
-        return KernelSpec(kind=COMP_COULOMB, fv=self._fv, fc=self._fc)
+        return self._viscous_coulomb.fc
 
     def __repr__(self) -> str:
-        return f"ViscousCoulombCompensation(fv={self._fv.tolist()}, fc={self._fc.tolist()})"
+        return f"ViscousCoulombCompensation(fv={self.fv.tolist()}, fc={self.fc.tolist()})"

@@ -8,16 +8,31 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import (
+    BACKENDS,
+    REPRESENTATION_SINGULAR,
+    RPY_PITCH,
+    StepInt,
+    StepMatrix,
+    StepRow,
+    TaskKind,
+    choose_backend,
+    pack_control_parameters,
+    step_int_start,
+)
 from .._validation import FloatArray
-from ..exceptions import ChoiceError, InvalidInputError
+from ..exceptions import (
+    InvalidInputError,
+    KinematicSingularityError,
+    RepresentationSingularityError,
+)
 from ..tasks.base import Task, TaskState
-from .base import MarginWarning, TaskSpaceController
+from ..tasks.pose import rpy_rate_matrix
+from .base import TaskSpaceController
 from .compensation import Compensation
+from .margins import MarginWarning
 
 __all__ = ["BACKENDS", "MarginWarning", "ResolvedAccelerationController"]
-
-BACKENDS = ("auto", "numba", "numpy")
-TASK_POSITION, TASK_POSE_RPY = 0, 1  # as in opfric.control._kernel
 
 
 class ResolvedAccelerationController(TaskSpaceController):
@@ -35,6 +50,10 @@ class ResolvedAccelerationController(TaskSpaceController):
     plain law. The compensation's state is then advanced once, over ``dt`` with ``u`` and
     ``v`` held.
 
+    With the compiled backend the kernel is compiled (or loaded from numba's cache) when
+    the controller is built, so that the first :meth:`step` after :meth:`reset` costs what
+    the others do.
+
     Args:
         task: the output y = h(q), with ``task.dim == robot.nv``.
         kp: proportional gain Kp [1/s^2]: a scalar, a diagonal or a symmetric positive
@@ -43,11 +62,17 @@ class ResolvedAccelerationController(TaskSpaceController):
         compensation: the friction compensation (default :class:`NoCompensation`).
         dt: sampling period [s].
         check_margins: warn at :meth:`reset` when a discrete-time margin of
-            :func:`~opfric.control.certificate.certificate` is past its limit.
+            :func:`~opfric.control.margins.discrete_margins` is past its limit.
         backend: ``"numba"`` runs the arithmetic after the Pinocchio pass in one
             compiled call (:mod:`opfric.control._kernel`); ``"numpy"`` runs it with
             NumPy operations, straight from the equations; ``"auto"`` (default) takes
             numba when it is installed and knows the task and compensation.
+
+    Raises:
+        WrongTypeError: ``task`` is not a task or ``compensation`` not a compensation.
+        ChoiceError: ``backend`` is not one of :data:`BACKENDS`.
+        InvalidInputError: ``backend="numba"`` for a task or compensation it does not
+            know (a subclass with its own maths, a rotation-vector task, LuGre).
     """
 
     def __init__(
@@ -61,82 +86,105 @@ class ResolvedAccelerationController(TaskSpaceController):
         check_margins: bool = True,
         backend: str = "auto",
     ) -> None:
-        self.backend = "numpy"  # until the compiled path is set up below
         super().__init__(
-            task, kp=kp, kv=kv, kv_size=task.dim, compensation=compensation, dt=dt,
+            task, kp=kp, kv=kv, kv_space="task", compensation=compensation, dt=dt,
             check_margins=check_margins,
         )  # fmt: skip
-        n = task.dim
-        self._task_kind, self._rows = task.kernel_spec() or (0, np.zeros(0, dtype=np.int64))
-        self._frame_id = task.frame_id
-        self._min_cos_pitch = getattr(task, "_min_cos_pitch", 0.0)
-        self.backend = self._choose_backend(backend)
-        self._J6: FloatArray | None = None
-        self._cond1 = np.inf
+        task_spec = self.task.kernel_spec()
+        comp_spec = self.compensation.kernel_spec()
+        self.backend = choose_backend(
+            backend,
+            known=task_spec is not None and comp_spec is not None,
+            subject=f"{self.task!r} with {self.compensation!r}",
+        )
+        self._frame_id = self.task.frame_id
+        self._terms = self.robot.compute_terms_raw
+        self._status = math.nan  # what the last compiled step returned
+        self._J6: FloatArray | None = None  # its frame Jacobian (Pinocchio's array)
+        self._pose = False
+        self._min_cos_pitch = 0.0
         if self.backend == "numba":
-            from ._kernel import step_kernel
+            assert task_spec is not None  # checked by choose_backend
+            from . import _kernel
 
-            self._kernel = step_kernel
-            self._mats = np.zeros((3, n, n))  # analytical J, LU work
-            self._piv = np.zeros(n, dtype=np.int64)
+            n = self.task.dim
+            self._kernel = _kernel.step_kernel
+            self._pose = task_spec.kind == TaskKind.POSE_RPY
+            self._min_cos_pitch = task_spec.min_cos_pitch
+            self._ints = np.zeros(step_int_start(StepInt.END, n), dtype=np.int64)
+            self._ints[StepInt.TASK_KIND] = task_spec.kind
+            rows = step_int_start(StepInt.ROWS, n)
+            self._ints[rows : rows + task_spec.rows.size] = task_spec.rows
+            self._tau: FloatArray = self._out[StepRow.TAU]
             self._pack()
+            self._warm_up()
 
     def _pack(self) -> None:
         """Gather what the compiled step reads: constants and the observer's live state."""
         if self.backend != "numba":
             return
-        from ._kernel import pack_parameters
-
         spec = self.compensation.kernel_spec()
-        assert spec is not None  # checked by _choose_backend
+        assert spec is not None  # checked by choose_backend
         n = self.task.dim
         y_d = self.y_desired if self.y_desired is not None else np.zeros(n)
-        self._comp_kind = spec.kind
-        self._params = pack_parameters(
-            y_d, self._kp, self._kv, spec.fv, spec.fc, spec.sigma0, spec.k0,
-            spec.psi_per_speed, self.dt,
-        )  # fmt: skip
+        self._ints[StepInt.COMPENSATION_KIND] = spec.kind
+        self._params = pack_control_parameters(
+            y_d, self._kp, self._kv, spec, self.dt, self._min_cos_pitch
+        )
         self._state = spec.state if spec.state is not None else np.zeros((2, n))
 
-    def _choose_backend(self, backend: str) -> str:
-        if backend not in BACKENDS:
-            raise ChoiceError("backend", backend, BACKENDS)
-        if backend == "numpy":
-            return backend
-        known = self.task.kernel_spec() is not None and self.compensation.kernel_spec() is not None
-        try:
-            from . import _kernel  # noqa: F401
-        except ImportError:
-            if backend == "numba":
-                raise InvalidInputError(
-                    "backend 'numba' needs numba: pip install numba (or use backend='numpy')"
-                ) from None
-            return "numpy"
-        if not known:
-            if backend == "numba":
-                raise InvalidInputError(
-                    f"backend 'numba' does not know {self.task!r} with {self.compensation!r}; "
-                    "use backend='numpy'"
-                )
-            return "numpy"
-        return "numba"
+    def _warm_up(self) -> None:
+        """One compiled step on scratch copies at the neutral configuration, so that the
+        kernel is compiled (or loaded) for the argument types of the real steps."""
+        robot = self.robot
+        terms = self._terms(robot.neutral(), np.zeros(robot.nv), self._frame_id)
+        self._kernel(
+            *terms, np.zeros(robot.nv), self._params, self._state.copy(), self._work.copy(),
+            self._ints.copy(),
+        )  # fmt: skip
 
     # --- the control step ---------------------------------------------------------------
 
-    def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
+    def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
         """One sample of (7): the torque [N m] for measured ``(q, v)``; advances the state.
 
-        Inputs are not validated here (this is the real-time path): pass arrays of shape
-        (nq,) and (nv,).
-        """
-        y_d = self.y_desired
-        if y_d is None:
-            raise InvalidInputError("set_target(y_desired) must be called before step()")
-        if self.backend == "numba":
-            return self._step_compiled(q, v)
-        return self._step_numpy(q, v, y_d)
+        Inputs are not validated here (this is the real-time path): pass contiguous
+        float64 arrays of shape (nq,) and (nv,).
 
-    def _step_numpy(self, q: FloatArray, v: FloatArray, y_d: FloatArray) -> FloatArray:
+        Args:
+            q: measured configuration, (nq,).
+            v: measured joint velocity [rad/s], (nv,).
+            out: if given, an array of shape (nv,) the torque is written into and
+                returned (no new array); else a new array.
+
+        Raises:
+            InvalidInputError: no target was set.
+            KinematicSingularityError: ``J`` is exactly singular at ``q`` (nothing is
+                advanced); a nearly singular one is :meth:`check_singularity`'s.
+            RepresentationSingularityError: the pose task's pitch is at its singularity.
+        """
+        if self.y_desired is None:
+            raise InvalidInputError("set_target(y_desired) must be called before step()")
+        if self.backend != "numba":
+            return self._step_numpy(q, v, self.y_desired, out)
+        position, rotation, J6, dJ6, M, nle = self._terms(q, v, self._frame_id)
+        status = self._kernel(
+            position, rotation, J6, dJ6, M, nle, v, self._params, self._state, self._work,
+            self._ints,
+        )  # fmt: skip
+        self._status = status
+        self._J6 = J6
+        self._last_state = None
+        if status < 0.0 or status == math.inf:
+            self._raise_singular(q, status)
+        if out is None:
+            return self._tau.copy()
+        out[:] = self._tau
+        return out
+
+    def _step_numpy(
+        self, q: FloatArray, v: FloatArray, y_d: FloatArray, out: FloatArray | None
+    ) -> FloatArray:
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
         state = self.task.evaluate(terms)
         J = state.jacobian
@@ -144,32 +192,33 @@ class ResolvedAccelerationController(TaskSpaceController):
         assert jdot is not None  # compute_terms always provides dJ/dt
         error = self.task.error(y_d, state.y)
         rhs = self.kp @ error - self.kv @ (J @ v) - jdot @ v
-        u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
-        comp = self.compensation
-        tau: FloatArray = terms.mass_matrix @ u + terms.nonlinear + comp.torque(v)
+        try:
+            u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
+        except np.linalg.LinAlgError:
+            raise KinematicSingularityError(
+                np.asarray(q).tolist(), math.inf, self.task.max_condition
+            ) from None
+        tau: FloatArray = terms.mass_matrix @ u + terms.nonlinear + self.compensation.torque(v)
         self._advance(v, u, state, error)
-        return tau
+        return self._result(tau, out)
 
-    def _step_compiled(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        position, rotation, J6, dJ6, M, nle = self.robot.compute_terms_raw(q, v, self._frame_id)
-        out = self._out
-        self._cond1 = self._kernel(
-            self._task_kind, self._comp_kind, self._rows, position, rotation, J6, dJ6, M, nle,
-            v, self._params, self._state, out, self._mats, self._piv,
-        )  # fmt: skip
-        self._J6 = J6
-        self._last_state = None
-        if self._task_kind == TASK_POSE_RPY and abs(math.cos(out[2, 4])) < self._min_cos_pitch:
-            self.task.state(q)  # raises RepresentationSingularityError with q and cond(E)
-        tau: FloatArray = out[0].copy()
-        return tau
+    def _raise_singular(self, q: FloatArray, status: float) -> None:
+        """The compiled step's singular outcomes, as the NumPy path raises them."""
+        q_list = np.asarray(q).tolist()
+        if status == REPRESENTATION_SINGULAR:
+            rpy = self._out[StepRow.Y, 3:6]
+            cond = float(np.linalg.cond(rpy_rate_matrix(rpy)))
+            raise RepresentationSingularityError(
+                q_list, cond, self.task.max_condition, float(rpy[RPY_PITCH - 3])
+            )
+        raise KinematicSingularityError(q_list, math.inf, self.task.max_condition)
 
     @property
     def last_state(self) -> TaskState | None:
         """Output and analytical Jacobian of the last step (``jacobian_dot`` may be None)."""
         if self._last_state is None and self.backend == "numba" and self._J6 is not None:
-            Ja = self._mats[0].copy()
-            geometric = Ja if self._task_kind == TASK_POSITION else self._J6
+            Ja = self._mats[StepMatrix.JACOBIAN].copy()
+            geometric = self._J6 if self._pose else Ja
             self._last_state = TaskState(self.last_output.copy(), Ja, None, geometric)
         return self._last_state
 
@@ -180,7 +229,7 @@ class ResolvedAccelerationController(TaskSpaceController):
         (``cond_2 <= n cond_1``); the SVD of :meth:`Task.check_singularity` runs only
         when that bound does not settle it.
         """
-        if self.backend == "numba" and self.task.dim * self._cond1 <= self.task.max_condition:
+        if self.backend == "numba" and self.task.dim * self._status <= self.task.max_condition:
             return
         state = self.last_state
         if state is not None:

@@ -1,4 +1,4 @@
-"""The Dahl friction observer (8)-(9) of EQUATIONS.md and its friction term in (7)."""
+"""The Dahl friction observer (8)-(9) of docs/theory.md and its friction term in (7)."""
 
 from __future__ import annotations
 
@@ -7,17 +7,13 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import CompensationKind, CompensationSpec
 from .._overrides import overrides
 from .._validation import FloatArray, as_vector, positive_per_joint, positive_scalar
 from ..exceptions import ChoiceError, WrongTypeError
 from ..friction.base import relax
 from ..friction.dahl import DahlFriction
-from .compensation import (
-    COMP_DAHL_EULER,
-    COMP_DAHL_EXACT,
-    Compensation,
-    KernelSpec,
-)
+from .compensation import Compensation, ObserverGains
 
 __all__ = ["OBSERVER_METHODS", "DahlObserver"]
 
@@ -155,13 +151,18 @@ class DahlObserver(Compensation):
         else:
             self._x += dt * (self._k0 * u - psi * (self._x - k0_v) + v)
 
-    def kernel_spec(self) -> KernelSpec | None:
+    def observer_gains(self) -> ObserverGains:
+        """``(Sigma0, K0)`` of the error dynamics (11)."""
+        return ObserverGains(self._sigma0, self._k0)
+
+    def kernel_spec(self) -> CompensationSpec | None:
         """Parameters and live state arrays for the compiled control step (``None`` for a
         subclass that redefines the observer's maths: it runs the NumPy path)."""
         if overrides(self, DahlObserver, "torque", "advance", "reset"):
             return None
-        kind = COMP_DAHL_EXACT if self._method == "exact" else COMP_DAHL_EULER
-        return KernelSpec(
+        exact = self._method == "exact"
+        kind = CompensationKind.DAHL_EXACT if exact else CompensationKind.DAHL_EULER
+        return CompensationSpec(
             kind=kind,
             fv=self._fv,
             fc=self._dahl.fc,

@@ -27,7 +27,7 @@ from .._validation import FloatArray, as_vector, positive_per_joint
 from ..exceptions import WrongTypeError
 from ..friction.base import relax
 from ..friction.lugre import LuGreFriction
-from .compensation import Compensation
+from .compensation import Compensation, ObserverGains
 
 
 class LuGreObserver(Compensation):
@@ -98,6 +98,10 @@ class LuGreObserver(Compensation):
         a = self._lugre.decay_rate(v)
         k0 = self._k0
         self._x[:] = relax(self._x, a, k0 * u + a * k0 * v + v, dt)
+
+    def observer_gains(self) -> ObserverGains:
+        """``(Sigma0, K0)``: at rest (``a(v) = 0``) its error dynamics are (11)'s."""
+        return ObserverGains(self._lugre.sigma0, self._k0)
 
     def __repr__(self) -> str:
         return f"LuGreObserver({self._lugre!r}, k0={self._k0.tolist()})"

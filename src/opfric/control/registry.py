@@ -2,9 +2,10 @@
 ``dahl``, ``lugre``.
 
 Scenarios, ``opfric bench``, the diagnosis, the design and the command line all take a
-compensation by name from here: its label (with the paper's equation number) and its
-factory, which builds the compensation from the controller's friction model and, for an
-observer, its gain ``K0``. To add a compensation, write its class and add one row.
+compensation by name from here: its label (with the paper's equation number), what the
+diagnosis says of it, and its factory, which builds the compensation from the
+controller's friction model and, for an observer, its gain ``K0``. To add a compensation,
+write its class and add one row to ``_ROWS``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,15 @@ from .compensation import (
 from .dahl_observer import DahlObserver
 from .lugre_observer import LuGreObserver
 
-__all__ = ["COMPENSATIONS", "CompensationEntry", "build_compensation", "compensation_label"]
+__all__ = [
+    "COMPENSATIONS",
+    "OBSERVERS",
+    "PAPER_COMPENSATIONS",
+    "CompensationEntry",
+    "build_compensation",
+    "compensation_entry",
+    "compensation_label",
+]
 
 
 @dataclass(frozen=True)
@@ -38,12 +47,23 @@ class CompensationEntry:
         name: the name scenarios and the command line use.
         label: what it is, with the paper's equation number.
         observer: whether it estimates a friction state (and so needs ``k0``).
+        paper: whether it is one of the four laws the paper compares.
+        model: the friction model class its factory reads parameters from
+            (:class:`~opfric.friction.FrictionModel` when any model with them will do).
+        switching: whether its torque switches with ``sign(qd)`` (the diagnosis explains
+            chattering by it).
+        at_rest: for a static law, why its friction term cannot cancel a hold at rest (a
+            phrase the diagnosis quotes); ``None`` for an observer.
         build: ``build(friction, k0)`` -> a fresh :class:`Compensation`.
     """
 
     name: str
     label: str
     observer: bool
+    paper: bool
+    model: type
+    switching: bool
+    at_rest: str | None
     build: Callable[[FrictionModel, ArrayLike | None], Compensation]
 
 
@@ -82,33 +102,59 @@ def _lugre(friction: FrictionModel, k0: ArrayLike | None) -> Compensation:
     return LuGreObserver(friction, k0=_needs_k0(k0, "lugre"))
 
 
+def _none(friction: FrictionModel, k0: ArrayLike | None) -> Compensation:
+    return NoCompensation()
+
+
+def _viscous(friction: FrictionModel, k0: ArrayLike | None) -> Compensation:
+    return ViscousCompensation(_parameter(friction, "fv", "viscous"))
+
+
+def _coulomb(friction: FrictionModel, k0: ArrayLike | None) -> Compensation:
+    return ViscousCoulombCompensation(
+        _parameter(friction, "fv", "coulomb"), _parameter(friction, "fc", "coulomb")
+    )
+
+
 _ROWS = (
     CompensationEntry(
-        "none", "plain law, no friction terms", False, lambda f, k0: NoCompensation()
+        "none", "plain law, no friction terms", observer=False, paper=True,
+        model=FrictionModel, switching=False,
+        at_rest="the law has no friction term to cancel it", build=_none,
     ),
     CompensationEntry(
-        "viscous",
-        "(18) viscous only",
-        False,
-        lambda f, k0: ViscousCompensation(_parameter(f, "fv", "viscous")),
+        "viscous", "(18) viscous only", observer=False, paper=True, model=FrictionModel,
+        switching=False, at_rest="the law's only friction term, Fv qd, vanishes at rest",
+        build=_viscous,
     ),
     CompensationEntry(
-        "coulomb",
-        "(17) viscous + Coulomb",
-        False,
-        lambda f, k0: ViscousCoulombCompensation(
-            _parameter(f, "fv", "coulomb"), _parameter(f, "fc", "coulomb")
-        ),
+        "coulomb", "(17) viscous + Coulomb", observer=False, paper=True, model=FrictionModel,
+        switching=True, at_rest="Fc sign(qd) is 0 at rest, sign(0) = 0", build=_coulomb,
     ),
-    CompensationEntry("dahl", "(7)-(9) Dahl observer", True, _dahl),
-    CompensationEntry("lugre", "LuGre observer (beyond the paper)", True, _lugre),
-)
+    CompensationEntry(
+        "dahl", "(7)-(9) Dahl observer", observer=True, paper=True, model=DahlFriction,
+        switching=False, at_rest=None, build=_dahl,
+    ),
+    CompensationEntry(
+        "lugre", "LuGre observer (beyond the paper)", observer=True, paper=False,
+        model=LuGreFriction, switching=False, at_rest=None, build=_lugre,
+    ),
+)  # fmt: skip
 
 #: every compensation by name, in the order tables list them
 COMPENSATIONS: Mapping[str, CompensationEntry] = MappingProxyType({r.name: r for r in _ROWS})
+#: the four laws of the paper's comparison: the plain law, (18), (17) and (7)-(9)
+PAPER_COMPENSATIONS: tuple[str, ...] = tuple(r.name for r in _ROWS if r.paper)
+#: the laws with a friction state observer
+OBSERVERS: tuple[str, ...] = tuple(r.name for r in _ROWS if r.observer)
 
 
-def _entry(name: str) -> CompensationEntry:
+def compensation_entry(name: str) -> CompensationEntry:
+    """The row of compensation ``name``.
+
+    Raises:
+        ChoiceError: ``name`` is not in :data:`COMPENSATIONS`.
+    """
     if not isinstance(name, str) or name not in COMPENSATIONS:
         raise ChoiceError("compensation", name, COMPENSATIONS)
     return COMPENSATIONS[name]
@@ -121,11 +167,16 @@ def build_compensation(
 
     Raises:
         ChoiceError: ``name`` is not in :data:`COMPENSATIONS`.
+        WrongTypeError: ``friction`` is not a friction model (or not the one the law
+            needs).
         InvalidInputError: an observer without ``k0``, or a model that lacks a parameter.
     """
-    return _entry(name).build(friction, k0)
+    entry = compensation_entry(name)
+    if not isinstance(friction, FrictionModel):
+        raise WrongTypeError("friction", friction, "FrictionModel (e.g. opfric.DahlFriction)")
+    return entry.build(friction, k0)
 
 
 def compensation_label(name: str) -> str:
     """The label of compensation ``name`` (e.g. ``"(17) viscous + Coulomb"``)."""
-    return _entry(name).label
+    return compensation_entry(name).label

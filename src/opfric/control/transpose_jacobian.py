@@ -59,17 +59,22 @@ class TransposeJacobianController(TaskSpaceController):
             task,
             kp=kp,
             kv=kv,
-            kv_size=task.robot.nv,
+            kv_space="joint",
             compensation=compensation,
             dt=dt,
             check_margins=check_margins,
         )
-        self.backend = "numpy"
 
-    def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
+    def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
         """One sample: the torque [N m] for measured ``(q, v)``; advances the state.
 
         Inputs are not validated here (this is the real-time path).
+
+        Args:
+            q: measured configuration, (nq,).
+            v: measured joint velocity [rad/s], (nv,).
+            out: if given, an array of shape (nv,) the torque is written into and
+                returned; else a new array.
         """
         y_d = self.y_desired
         if y_d is None:
@@ -87,7 +92,7 @@ class TransposeJacobianController(TaskSpaceController):
         comp = self.compensation
         tau: FloatArray = nominal + g + comp.torque(v)
         self._advance(v, u, state, error)
-        return tau
+        return self._result(tau, out)
 
     def check_singularity(self, q: FloatArray) -> None:
         """Nothing to check: the law inverts no Jacobian (only M, always invertible)."""

@@ -23,10 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import FloatArray
+from ..control.registry import compensation_entry
 from ..robot import Robot
 from ..sim import Sensor, Trajectory
 from ..tasks import PositionTask
-from .scenario import OBSERVERS, Scenario
+from .scenario import Scenario
 
 VERDICTS = ("converged", "chattering", "held", "moving")
 
@@ -133,12 +134,14 @@ def diagnose(
     Args:
         traj: the run.
         scenario: what it ran (robot, task, gains, plant, friction data).
-        compensation: the controller's compensation name (``"none"``, ...).
+        compensation: the controller's compensation name, a key of
+            :data:`opfric.control.registry.COMPENSATIONS` (``"none"``, ...).
         velocity_estimate: the velocities the controller measured, shape (N, nv)
             (:func:`measured_velocity`); ``None`` for an ideal sensor.
         window: trailing window [s].
         band: the error and ripple below which a run counts as on target.
     """
+    law = compensation_entry(compensation)
     robot, task, plant = scenario.robot, scenario.task, scenario.plant
     tail = traj.t >= traj.t[-1] - window
     m = traj.metrics(window=window, band=band)
@@ -203,20 +206,16 @@ def diagnose(
                 f"and Kp ytilde = J M^-1 Sigma0 z to {100 * residual:.2g} %"
             )
         parts.append(
-            {
-                "none": "the law has no friction term to cancel it",
-                "viscous": "the law's only friction term, Fv qd, vanishes at rest",
-                "coulomb": "Fc sign(qd) is 0 at rest, sign(0) = 0",
-                "dahl": f"the observer estimate is off by |zhat - z| = {observer or 0:.1e} rad",
-                "lugre": f"the observer estimate is off by |zhat - z| = {observer or 0:.1e} rad",
-            }[compensation]
+            law.at_rest
+            if law.at_rest is not None
+            else f"the observer estimate is off by |zhat - z| = {observer or 0:.1e} rad"
         )
     elif verdict == "chattering":
         parts.append(
             f"chatters around the target ({size(error)} off on average): {size(ripple)} "
             f"peak-to-peak, the joints reverse {_vec(reversals, 'd')} times in the last {w}"
         )
-        if compensation == "coulomb":
+        if law.switching:
             ratio = torque_ripple / (2.0 * fc)
             how = "the velocity"
             if switches is not None and zero_frac is not None:
@@ -228,17 +227,17 @@ def diagnose(
                 f"Fc sign(qd) switches with {how}: torque {_vec(torque_ripple, '.2f')} N m "
                 f"peak-to-peak = {_vec(ratio, '.2f')} x 2 fc"
             )
-        elif compensation in OBSERVERS:
+        elif law.observer:
             parts.append("the observer's Psi(qd) and K0 qd act on the measured velocity")
     elif verdict == "converged":
         parts.append(f"reaches the target: {size(error)} off on average over the last {w}")
-        if compensation in OBSERVERS and observer is not None:
+        if law.observer and observer is not None:
             parts.append(
                 f"the observer removes the hold: Sigma0 zhat cancels the bristle torque, "
                 f"|zhat - z| = {observer:.1e} rad at the end against fc/sigma0 = "
                 f"{_vec(scenario.friction.presliding_length)} rad"
             )
-        if compensation == "coulomb" and reversals.max(initial=0) == 0:
+        if law.switching and reversals.max(initial=0) == 0:
             sliding = ""
             if bristle is not None:
                 sliding = f", bristles at |z| = {_vec(bristle, '.2f')} x fc/sigma0"

@@ -21,12 +21,13 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..control.certificate import observer_rate
+from ..control.registry import PAPER_COMPENSATIONS as COMPENSATIONS
 from ..exceptions import ChoiceError, InvalidInputError
 from ..friction import DahlFriction
 from ..robot import load_robot
 from ..sim import Metrics, Trajectory
 from .diagnosis import Diagnosis, diagnose, measured_velocity
-from .scenario import COMPENSATIONS, CUTOFF_HZ, SENSORS, Scenario, build_scenario
+from .scenario import CUTOFF_HZ, SENSORS, Scenario, build_scenario
 
 #: the bundled robot of the paper
 PAPER_ROBOT = "pelican"

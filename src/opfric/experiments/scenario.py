@@ -18,36 +18,28 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, gain_matrix, positive_per_joint, positive_scalar
-from ..control import (
-    Compensation,
-    DahlObserver,
-    LuGreObserver,
-    NoCompensation,
-    ResolvedAccelerationController,
-    ViscousCompensation,
-    ViscousCoulombCompensation,
+from ..control import Compensation, ResolvedAccelerationController
+from ..control.registry import COMPENSATIONS as _REGISTRY
+from ..control.registry import OBSERVERS as OBSERVERS  # the laws with an observer
+from ..control.registry import (
+    PAPER_COMPENSATIONS,
+    build_compensation,
+    compensation_entry,
 )
 from ..exceptions import ChoiceError, InvalidInputError, ShapeError
-from ..friction import DahlFriction, FrictionModel, ViscousCoulombFriction
+from ..friction import DahlFriction, FrictionModel, LuGreFriction, ViscousCoulombFriction
 from ..robot import Robot
 from ..sim import EncoderSensor, IdealSensor, Sensor, Trajectory, simulate
 from ..tasks import PoseTask, PositionTask, Task
 from . import defaults
 
-#: controller names: the plain law, (18), (17), and (7)-(9)
-COMPENSATIONS = ("none", "viscous", "coulomb", "dahl")
-#: observer-based laws: the paper's, and its LuGre counterpart (beyond the paper)
-OBSERVERS = ("dahl", "lugre")
+# The names below are views of the one table, opfric.control.registry, kept for callers.
+#: controller names of the paper's comparison: the plain law, (18), (17), and (7)-(9)
+COMPENSATIONS = PAPER_COMPENSATIONS
 #: every law ``opfric simulate`` knows
-ALL_COMPENSATIONS = (*COMPENSATIONS, "lugre")
+ALL_COMPENSATIONS = tuple(_REGISTRY)
 #: what each name stands for, with the paper's equation numbers
-COMPENSATION_LABELS = {
-    "none": "plain law, no friction terms",
-    "viscous": "(18) viscous only",
-    "coulomb": "(17) viscous + Coulomb",
-    "dahl": "(7)-(9) Dahl observer",
-    "lugre": "LuGre observer (beyond the paper)",
-}
+COMPENSATION_LABELS = {name: entry.label for name, entry in _REGISTRY.items()}
 #: the plant's friction (the truth)
 PLANT_FRICTIONS = ("dahl", "lugre", "viscous-coulomb")
 SENSORS = ("ideal", "encoder")
@@ -97,27 +89,30 @@ class Scenario:
     counts_per_rev: float
     defaulted: tuple[str, ...] = ()
 
+    def knowledge(self, model: type) -> FrictionModel:
+        """The controllers' friction model of class ``model``: the friction data itself,
+        or for :class:`~opfric.friction.LuGreFriction` the LuGre model of
+        :func:`~opfric.experiments.defaults.lugre_from_dahl` (which knows the Stribeck
+        bump of the ``"lugre"`` plant)."""
+        if isinstance(self.friction, model):
+            return self.friction
+        if model is LuGreFriction:
+            return defaults.lugre_from_dahl(self.friction)
+        raise InvalidInputError(
+            f"the scenario's friction data {self.friction!r} gives no {model.__name__}"
+        )
+
     def compensation(self, name: str) -> Compensation:
-        """A fresh compensation: ``"none"``, ``"viscous"`` (18), ``"coulomb"`` (17),
-        ``"dahl"`` (7)-(9), or ``"lugre"`` (:class:`~opfric.control.LuGreObserver` with
-        the LuGre model of :func:`~opfric.experiments.defaults.lugre_from_dahl`), with
-        this scenario's friction data and K0.
+        """A fresh compensation of :data:`opfric.control.registry.COMPENSATIONS`
+        (``"none"``, ``"viscous"`` (18), ``"coulomb"`` (17), ``"dahl"`` (7)-(9),
+        ``"lugre"``, ...), built from this scenario's friction data (:meth:`knowledge`)
+        and K0.
 
         Raises:
             ChoiceError: ``name`` is not one of :data:`ALL_COMPENSATIONS`.
         """
-        f = self.friction
-        if name == "none":
-            return NoCompensation()
-        if name == "viscous":
-            return ViscousCompensation(f.fv)
-        if name == "coulomb":
-            return ViscousCoulombCompensation(f.fv, f.fc)
-        if name == "dahl":
-            return DahlObserver(f, k0=self.k0)
-        if name == "lugre":  # knows the Stribeck bump of the "lugre" plant
-            return LuGreObserver(defaults.lugre_from_dahl(f), k0=self.k0)
-        raise ChoiceError("compensation", name, ALL_COMPENSATIONS)
+        entry = compensation_entry(name)
+        return build_compensation(name, self.knowledge(entry.model), k0=self.k0)
 
     def controller(
         self, compensation: str, *, backend: str = "auto", check_margins: bool = True

@@ -19,14 +19,11 @@ from collections.abc import Collection, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import SERIES_LIMIT, FrictionSpec
 from .._validation import FloatArray, positive_per_joint
 from ..exceptions import GainError, ShapeError
 
 __all__ = ["EMPTY_STATE", "FrictionModel", "joint_parameters", "relax"]
-
-# Below this value of a*h, (1 - exp(-a h)) / (a h) is replaced by 1 - a h / 2; the
-# neglected term is (a h)^2 / 6 < 2e-25, far below the float64 resolution.
-_SERIES_LIMIT = 1e-12
 
 # Static models have no state: every one of them shares this read-only empty array.
 EMPTY_STATE: FloatArray = np.zeros(0)
@@ -40,10 +37,12 @@ def relax(z: FloatArray, a: FloatArray, b: FloatArray, h: float) -> FloatArray:
 
         z(h) = exp(-a h) z + phi b,    phi = (1 - exp(-a h)) / a   (phi -> h as a -> 0).
 
-    This is the update of EQUATIONS.md, section "Discrete time", for the plant (2) and
-    the observer (8)-(9). ``phi`` is computed with ``expm1`` (no cancellation for small
-    ``a h``) and by its series where ``a h`` is tiny, so that ``a = 0`` (the joint at rest)
-    needs no special case and raises no warning. For ``b = a c`` the result is a convex
+    This is the update of docs/theory.md, "Discrete time", for the plant (2) and the
+    observer (8)-(9): :func:`opfric._kernel_spec.relax_scalar`, the form the compiled
+    kernels use, applied elementwise (their agreement is tested). ``phi`` is computed with
+    ``expm1`` (no cancellation for small ``a h``) and by its series below
+    :data:`~opfric._kernel_spec.SERIES_LIMIT`, so that ``a = 0`` (the joint at rest) needs
+    no special case and raises no warning. For ``b = a c`` the result is a convex
     combination of ``z`` and ``c``: it never overshoots, whatever ``h``.
 
     Args:
@@ -57,7 +56,7 @@ def relax(z: FloatArray, a: FloatArray, b: FloatArray, h: float) -> FloatArray:
     """
     neg_ah = -a * h  # (n,)
     phi_over_h = 1.0 + 0.5 * neg_ah  # series of (1 - exp(-a h)) / (a h), for tiny a h
-    np.divide(np.expm1(neg_ah), neg_ah, out=phi_over_h, where=neg_ah < -_SERIES_LIMIT)
+    np.divide(np.expm1(neg_ah), neg_ah, out=phi_over_h, where=neg_ah < -SERIES_LIMIT)
     result: FloatArray = np.exp(neg_ah) * z + (h * phi_over_h) * b
     return result
 
@@ -189,9 +188,9 @@ class FrictionModel(ABC):
         )
         return self._parameters
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
-        """``(kind, fv, fc, sigma0, sigma0 / fc)`` for the compiled plant step
-        (:mod:`opfric.sim._kernel`), or ``None`` if it does not know this model."""
+    def kernel_spec(self) -> FrictionSpec | None:
+        """The kind and parameters for the compiled plant step (:mod:`opfric.sim._kernel`),
+        or ``None`` if it does not know this model (the plant then runs its NumPy path)."""
         return None
 
     def __repr__(self) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import FrictionKind, FrictionSpec
 from .._overrides import overrides
 from .._validation import FloatArray
 from .base import EMPTY_STATE, FrictionModel
@@ -64,10 +65,11 @@ class ViscousCoulombFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    def kernel_spec(self) -> FrictionSpec | None:
+        """The compiled plant's ``COULOMB`` kind (``None`` for a subclass with its own maths)."""
         if overrides(self, ViscousCoulombFriction, "force", "step"):
             return None  # a subclass with its own maths runs the NumPy path
-        return 1, self.fv, self.fc, EMPTY_STATE, EMPTY_STATE
+        return FrictionSpec(FrictionKind.COULOMB, fv=self._fv, fc=self._fc)
 
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``Fv v + Fc sign(v)`` [N m], shape (n,)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import FrictionKind, FrictionSpec
 from .._overrides import overrides
 from .._validation import FloatArray
 from .base import FrictionModel, relax
@@ -103,10 +104,17 @@ class DahlFriction(FrictionModel):
         """
         return relax(z, self._psi_per_speed * np.abs(v), v, h)
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    def kernel_spec(self) -> FrictionSpec | None:
+        """The compiled plant's ``DAHL`` kind (``None`` for a subclass with its own maths)."""
         if overrides(self, DahlFriction, "force", "step"):
             return None  # a subclass with its own maths runs the NumPy path
-        return 2, self.fv, self.fc, self.sigma0, self._psi_per_speed
+        return FrictionSpec(
+            FrictionKind.DAHL,
+            fv=self._fv,
+            fc=self._fc,
+            sigma0=self._sigma0,
+            psi_per_speed=self._psi_per_speed,
+        )
 
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``fc sign(v) + fv v`` [N m], the limit of (3), shape (n,)."""

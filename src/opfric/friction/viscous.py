@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import FrictionKind, FrictionSpec
 from .._overrides import overrides
 from .._validation import FloatArray
 from .base import EMPTY_STATE, FrictionModel
@@ -55,10 +56,11 @@ class ViscousFriction(FrictionModel):
         """The empty state, shape (0,)."""
         return EMPTY_STATE
 
-    def kernel_spec(self) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    def kernel_spec(self) -> FrictionSpec | None:
+        """The compiled plant's ``VISCOUS`` kind (``None`` for a subclass with its own maths)."""
         if overrides(self, ViscousFriction, "force", "step"):
             return None  # a subclass with its own maths runs the NumPy path
-        return 0, self.fv, EMPTY_STATE, EMPTY_STATE, EMPTY_STATE
+        return FrictionSpec(FrictionKind.VISCOUS, fv=self._fv)
 
     def steady_state(self, v: FloatArray) -> FloatArray:
         """Sliding torque ``Fv v`` [N m], shape (n,)."""

@@ -1,10 +1,18 @@
 """Compiled pieces of the plant's splitting step (see :mod:`opfric.sim.simulator`).
 
 Between Pinocchio's ABA calls, a splitting substep does a few small vector operations
-(the exact bristle update, the net torque, the Runge-Kutta combinations); each costs
-about a microsecond with NumPy and a tenth of that here. Friction kinds known here:
-viscous, viscous + Coulomb and Dahl; other models run the NumPy path.
-``tests/test_kernel.py`` checks both paths give the same run.
+(the exact bristle update, the net torque, the explicit midpoint combinations). Each
+costs about a microsecond with NumPy, and a call of a compiled function about a tenth of
+that plus some 50 ns per argument, so a control period makes three kinds of calls here,
+each doing everything between two ABA calls on one work array
+(:class:`~opfric._kernel_spec.PlantRow`): :func:`plant_begin`, then per substep
+:func:`plant_midpoint` and :func:`plant_finish`. Friction kinds known here:
+:class:`~opfric._kernel_spec.FrictionKind`; other models run the NumPy path.
+``tests/test_kernel.py`` checks that both paths give the same run.
+
+When the configuration has as many entries as the velocity (no continuous joints),
+``q`` is advanced here too; otherwise the caller does it with ``pin.integrate`` between
+the calls.
 """
 
 from __future__ import annotations
@@ -14,52 +22,101 @@ import math
 import numpy as np
 from numba import njit
 
-FRICTION_VISCOUS, FRICTION_COULOMB, FRICTION_DAHL = 0, 1, 2
-_SERIES_LIMIT = 1e-12  # as in opfric.friction.base.relax
+from .._kernel_spec import (
+    FrictionKind,
+    PlantParam,
+    PlantRow,
+    plant_param_start,
+    relax_scalar,
+)
+
+_relax = njit(cache=True)(relax_scalar)
+_param_start = njit(cache=True)(plant_param_start)
 
 
 @njit(cache=True)
-def relax_net_torque(  # pragma: no cover - compiled
-    kind: int,
-    z: np.ndarray,
-    v: np.ndarray,
-    h: float,
-    tau: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    sigma0: np.ndarray,
-    psi_per_speed: np.ndarray,
-    out: np.ndarray,
+def _relax_and_net(  # pragma: no cover - compiled
+    kind: int, params: np.ndarray, work: np.ndarray, v_row: int, h: float
 ) -> None:
-    """Advance the Dahl state z over ``h`` with v held (in place; ``h = 0``: no change),
-    then write the net torque ``tau - f(z, v)`` into ``out``."""
-    for i in range(v.shape[0]):
-        f = fv[i] * v[i]
-        if kind == FRICTION_DAHL:
+    """Advance z over ``h`` with the velocity of row ``v_row`` held (``h = 0``: no change),
+    then ``NET = TAU - f(z, v)``."""
+    n = params.shape[0] // PlantParam.END
+    fv0 = _param_start(PlantParam.FV, n)
+    fc0 = _param_start(PlantParam.FC, n)
+    sigma00 = _param_start(PlantParam.SIGMA0, n)
+    pps0 = _param_start(PlantParam.PSI_PER_SPEED, n)
+    v, z = work[v_row], work[PlantRow.Z]
+    tau, net = work[PlantRow.TAU], work[PlantRow.NET]
+    for i in range(n):
+        f = params[fv0 + i] * v[i]
+        if kind == FrictionKind.DAHL:
             if h > 0.0:
-                neg_ah = -psi_per_speed[i] * abs(v[i]) * h
-                if neg_ah < -_SERIES_LIMIT:
-                    phi = h * (math.expm1(neg_ah) / neg_ah)
-                else:
-                    phi = h * (1.0 + 0.5 * neg_ah)
-                z[i] = math.exp(neg_ah) * z[i] + phi * v[i]
-            f += sigma0[i] * z[i]
-        elif kind == FRICTION_COULOMB:
-            f += fc[i] * np.sign(v[i])
-        out[i] = tau[i] - f
+                z[i] = _relax(z[i], params[pps0 + i] * abs(v[i]), v[i], h)
+            f += params[sigma00 + i] * z[i]
+        elif kind == FrictionKind.COULOMB:
+            f += params[fc0 + i] * np.sign(v[i])
+        net[i] = tau[i] - f
 
 
 @njit(cache=True)
-def axpy(y: np.ndarray, a: float, x: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """out = y + a x."""
-    for i in range(y.shape[0]):
-        out[i] = y[i] + a * x[i]
+def plant_begin(  # pragma: no cover - compiled
+    kind: int,
+    params: np.ndarray,
+    work: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    z: np.ndarray,
+    tau: np.ndarray,
+    h: float,
+) -> None:
+    """Copy ``(q, v, z, tau)`` into ``work``, advance z over ``h`` (v held), set NET."""
+    n = v.shape[0]
+    for i in range(q.shape[0]):
+        work[PlantRow.Q, i] = q[i]
+    for i in range(n):
+        work[PlantRow.V, i] = v[i]
+        work[PlantRow.TAU, i] = tau[i]
+    for i in range(z.shape[0]):
+        work[PlantRow.Z, i] = z[i]
+    _relax_and_net(kind, params, work, PlantRow.V, h)
+
+
+@njit(cache=True)
+def plant_midpoint(  # pragma: no cover - compiled
+    kind: int, params: np.ndarray, work: np.ndarray, a1: np.ndarray, h: float
+) -> None:
+    """The midpoint of a substep of ``h``: ``V_MID = V + h/2 a1``, ``Q_MID = Q + h/2 V``
+    (when ``nq == nv``), and NET at ``V_MID`` (z held)."""
+    n = a1.shape[0]
+    half = 0.5 * h
+    direct = work.shape[1] == n
+    for i in range(n):
+        vi = work[PlantRow.V, i]
+        work[PlantRow.V_MID, i] = vi + half * a1[i]
+        if direct:
+            work[PlantRow.Q_MID, i] = work[PlantRow.Q, i] + half * vi
+    _relax_and_net(kind, params, work, PlantRow.V_MID, 0.0)
+
+
+@njit(cache=True)
+def plant_finish(  # pragma: no cover - compiled
+    kind: int, params: np.ndarray, work: np.ndarray, a2: np.ndarray, h: float, h_relax: float
+) -> None:
+    """The end of a substep of ``h``: ``Q += h V_MID`` (when ``nq == nv``),
+    ``V += h a2``, then z over ``h_relax`` with the new V held, and NET."""
+    n = a2.shape[0]
+    direct = work.shape[1] == n
+    for i in range(n):
+        if direct:
+            work[PlantRow.Q, i] += h * work[PlantRow.V_MID, i]
+        work[PlantRow.V, i] += h * a2[i]
+    _relax_and_net(kind, params, work, PlantRow.V, h_relax)
 
 
 @njit(cache=True)
 def clip_torque(
     tau: np.ndarray, limit: np.ndarray, saturated: np.ndarray
-) -> bool:  # pragma: no cover
+) -> bool:  # pragma: no cover - compiled
     """Clip tau to +-limit in place, marking clipped joints; False if tau is not finite."""
     finite = True
     for i in range(tau.shape[0]):

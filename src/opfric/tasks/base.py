@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import TaskSpec
 from .._validation import FloatArray, as_vector, positive_scalar
 from ..exceptions import (
     InverseKinematicsError,
@@ -73,8 +74,10 @@ class Task(ABC):
     def evaluate(self, terms: FrameTerms) -> TaskState:
         """Output, analytical Jacobian and (if ``terms`` has it) dJ/dt, from one pass."""
 
-    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
-        """``(kind, rows)`` for the compiled control step, or ``None`` if unknown."""
+    def kernel_spec(self) -> TaskSpec | None:
+        """The kind and data for the compiled control step
+        (:mod:`opfric.control._kernel`), or ``None`` if it does not know this task (the
+        controller then runs its NumPy path)."""
         return None
 
     def settings(self) -> dict[str, Any]:

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from .._kernel_spec import TaskKind, TaskSpec
 from .._overrides import overrides
 from .._validation import FloatArray
 from ..exceptions import (
@@ -198,10 +199,12 @@ class PoseTask(Task):
         y = np.concatenate((terms.position, theta))
         return TaskState(y=y, jacobian=J, jacobian_dot=jdot, geometric=Jg)
 
-    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
+    def kernel_spec(self) -> TaskSpec | None:
+        """The compiled step's ``POSE_RPY`` kind with the task's pitch limit (``None`` for
+        ``"rotvec"`` or a subclass with its own maths: the NumPy path)."""
         if overrides(self, PoseTask, "evaluate", "error") or self.orientation != "rpy":
             return None  # a subclass with its own maths, or rotvec: the NumPy path
-        return 1, np.zeros(0, dtype=np.int64)
+        return TaskSpec(TaskKind.POSE_RPY, np.zeros(0, dtype=np.int64), self._min_cos_pitch)
 
     def __repr__(self) -> str:
         return f"PoseTask(orientation={self.orientation!r}, frame={self.frame!r})"

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .._kernel_spec import TaskKind, TaskSpec
 from .._overrides import overrides
 from ..exceptions import ChoiceError
 from ..robot import FrameTerms, Robot
@@ -56,10 +57,12 @@ class PositionTask(Task):
         jdot = None if terms.jacobian_dot is None else terms.jacobian_dot[rows]
         return TaskState(y=terms.position[rows], jacobian=J, jacobian_dot=jdot, geometric=J)
 
-    def kernel_spec(self) -> tuple[int, np.ndarray] | None:
+    def kernel_spec(self) -> TaskSpec | None:
+        """The compiled step's ``POSITION`` kind with the world axes (``None`` for a
+        subclass with its own maths)."""
         if overrides(self, PositionTask, "evaluate", "error"):
             return None  # a subclass with its own maths runs the NumPy path
-        return 0, self._rows.astype(np.int64)
+        return TaskSpec(TaskKind.POSITION, self._rows.astype(np.int64))
 
     def __repr__(self) -> str:
         return f"PositionTask(axes={self.axes!r}, frame={self.frame!r})"
