@@ -87,3 +87,110 @@ def test_observer_gains_for_rate_give_that_rate_on_a_diagonal_mass(pelican):
     k0 = opfric.control.observer_gains_for_rate(pelican, q, FRICTION["sigma0"], rate=50.0)
     m_inv = np.linalg.inv(cf.mass(q))
     np.testing.assert_allclose(k0 * np.diag(m_inv) * np.array(FRICTION["sigma0"]), 50.0)
+
+
+def _unequal_observer(pelican):
+    """sigma0 / k0 differs between the joints (0.4e6 and 0.05e6): the extremes differ."""
+    friction = opfric.DahlFriction(sigma0=[2000.0, 250.0], fc=[1.5, 0.5], fv=[0.5, 0.1])
+    return opfric.DahlObserver(friction, k0=[0.005, 0.005])
+
+
+def test_c2_divides_by_the_largest_weight_and_c2_sharp_is_the_slowest_mode(pelican):
+    comp = _unequal_observer(pelican)
+    ctrl, _ = controller(pelican, comp)
+    q = np.array([0.7254, 1.6908])
+    cert = opfric.certificate(ctrl, q)
+    S, K0 = np.diag(comp.dahl.sigma0), np.diag(comp.k0)
+    m_inv = np.linalg.inv(cf.mass(q))
+    weights = np.diag(S @ np.linalg.inv(K0))
+    assert weights.max() > 5 * weights.min()
+    l_s = np.linalg.eigvalsh(S @ m_inv @ S).min()
+    assert cert.c2 == pytest.approx(l_s / weights.max(), rel=1e-9)
+    # the slowest decay of (11) at rest, d/dt ztilde = -K0 M^-1 Sigma0 ztilde
+    rates = np.linalg.eigvals(K0 @ m_inv @ S)
+    assert cert.c2_sharp == pytest.approx(rates.real.min(), rel=1e-9)
+    assert cert.c2 < cert.c2_sharp
+
+
+def test_c2_sharp_is_a_decay_rate_the_observer_error_meets_exactly(pelican):
+    """Along the slowest mode of (11) at rest the error decays at c2_sharp, no faster."""
+    from scipy.linalg import expm
+
+    comp = _unequal_observer(pelican)
+    ctrl, _ = controller(pelican, comp)
+    q = np.array([0.3, 0.9])
+    cert = opfric.certificate(ctrl, q)
+    A = -np.diag(comp.k0) @ np.linalg.inv(cf.mass(q)) @ np.diag(comp.dahl.sigma0)
+    w, vecs = np.linalg.eig(A)
+    slow = vecs[:, np.argmax(w.real)].real
+    t = 0.05
+    assert np.linalg.norm(expm(A * t) @ slow) == pytest.approx(
+        np.exp(-cert.c2_sharp * t) * np.linalg.norm(slow), rel=1e-9
+    )
+
+
+def test_observer_gains_for_rate_bound_the_rates_the_certificate_proves(ur5):
+    q = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
+    fc = np.array([3.0, 3.0, 2.0, 0.5, 0.5, 0.5])
+    friction = opfric.DahlFriction(sigma0=fc / 2e-3, fc=fc, fv=0.2 * fc)
+    k0 = opfric.control.observer_gains_for_rate(ur5, q, friction.sigma0, rate=60.0)
+    ctrl = opfric.ResolvedAccelerationController(
+        opfric.PoseTask(ur5), kp=60, kv=25, compensation=opfric.DahlObserver(friction, k0),
+        check_margins=False,
+    )  # fmt: skip
+    cert = opfric.certificate(ctrl, q)
+    assert cert.c2 <= cert.c2_sharp <= 60.0 * (1 + 1e-12)
+
+
+def test_paper_gains_are_not_certified_and_the_certificate_says_why(pelican):
+    """alpha_max (0.98) < alpha_min (1.04): no alpha meets both bounds, Q is not PD."""
+    ctrl, q0 = controller(pelican, observer(plant()))
+    cert = opfric.certificate(ctrl, q0)
+    assert cert.alpha_max < cert.alpha_min
+    assert not cert.holds
+    assert "no alpha satisfies both bounds" in cert.reason
+    assert f"{cert.alpha_min:.3g}" in cert.reason and f"{cert.alpha_max:.3g}" in cert.reason
+    assert not cert.q_positive_definite
+    assert cert.alpha == cert.alpha_max
+    # an alpha outside the window is refused by name, on each side
+    low = opfric.certificate(ctrl, q0, alpha=0.5 * cert.alpha_max)
+    assert not low.holds and "Q is not positive definite" in low.reason
+    high = opfric.certificate(ctrl, q0, alpha=2 * cert.alpha_min)
+    assert high.q_positive_definite and not high.holds and "(14)" in high.reason
+
+
+def test_a_loop_with_both_bounds_met_holds(pelican):
+    """Ten times the damping: l_v grows, alpha_max > 1 > alpha_min."""
+    task = opfric.PositionTask(pelican, axes="xz")
+    ctrl = opfric.ResolvedAccelerationController(
+        task, kp=[55, 55], kv=[150, 300], compensation=observer(plant())
+    )
+    q = np.array([0.7254, 1.6908])
+    cert = opfric.certificate(ctrl, q)
+    assert cert.alpha_min < 1 < cert.alpha_max
+    assert cert.holds and cert.q_positive_definite and not cert.warnings
+    assert "lies between" in cert.reason
+    # the same loop sampled too slowly for the presliding mode: not certified, and why
+    slow = opfric.ResolvedAccelerationController(
+        task, kp=[55, 55], kv=[150, 300], compensation=observer(plant()), dt=0.05,
+        check_margins=False,
+    )  # fmt: skip
+    cert = opfric.certificate(slow, q)
+    assert not cert.holds and "discrete margins at dt = 0.05 s" in cert.reason
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"k0": [-1, -1]}, opfric.exceptions.GainError, "k0 must be positive; got"),
+        ({"k0": [1e-3]}, opfric.exceptions.ShapeError, r"k0 has shape \(1,\)"),
+        ({"k0": [np.nan, 1e-3]}, opfric.exceptions.NonFiniteError, "k0 must be finite"),
+        ({"alpha": -1.0, "k0": [1e-3, 1e-3]}, opfric.exceptions.GainError, "alpha must be"),
+    ],
+)
+def test_certificate_refuses_bad_gains(pelican, kwargs, error, message):
+    ctrl, q0 = controller(pelican, opfric.ViscousCompensation(FRICTION["fv"]))
+    with pytest.raises(error, match=message):
+        opfric.certificate(ctrl, q0, friction=plant(), **kwargs)
+    with pytest.raises(opfric.exceptions.WrongTypeError, match="friction must be a Dahl"):
+        opfric.certificate(ctrl, q0, friction=opfric.ViscousFriction([0.5, 0.1]), k0=[1, 1])

@@ -139,3 +139,100 @@ def test_subclasses_with_their_own_maths_run_the_numpy_path(pelican):
     stiff = StiffDahl(sigma0=[1500, 500], fc=[1.5, 0.5], fv=[0.5, 0.1])
     assert Plant(pelican, stiff).backend == "numpy"
     assert Plant(pelican, friction).backend == "numba"
+
+
+# --- the edges of the compiled path -----------------------------------------------------
+
+
+def _pair(task, friction, comp=None):
+    """The same controller on both backends, target at the start (regulation about q)."""
+    made = {}
+    for backend in ("numba", "numpy"):
+        compensation = comp(friction) if comp else COMPENSATIONS["dahl"](friction)
+        made[backend] = opfric.ResolvedAccelerationController(
+            task, kp=np.linspace(30, 60, task.dim), kv=20, compensation=compensation,
+            backend=backend, check_margins=False,
+        )  # fmt: skip
+    return made
+
+
+def _assert_same_step(made, q, v, *, rtol=1e-9):
+    tau = {b: c.step(q, v) for b, c in made.items()}
+    scale = np.abs(tau["numpy"]).max()
+    np.testing.assert_allclose(tau["numba"], tau["numpy"], rtol=0, atol=rtol * scale)
+    a, b = made["numba"], made["numpy"]
+    ja, jb = a.last_state.jacobian, b.last_state.jacobian
+    np.testing.assert_allclose(ja, jb, rtol=0, atol=rtol * np.abs(jb).max())
+    np.testing.assert_allclose(a.last_z_hat, b.last_z_hat, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(a.compensation.z_hat, b.compensation.z_hat, rtol=1e-12, atol=1e-15)
+    return tau
+
+
+@pytest.mark.parametrize("pitch", [np.pi / 2 - 5e-4, -np.pi / 2 + 5e-4, np.pi / 2 - 9e-4])
+def test_backends_agree_next_to_the_rpy_singularity(ur5, pitch):
+    """Inside the old gimbal band |pitch| > pi/2 - 1e-3: Pinocchio 4's true roll and yaw."""
+    task = opfric.PoseTask(ur5)
+    q_ref = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
+    y = task.output(q_ref)
+    y[4] = pitch
+    q = task.inverse_kinematics(y, q_ref)
+    assert task.output(q)[4] == pytest.approx(pitch, abs=1e-9)
+    friction = opfric.DahlFriction(sigma0=np.full(6, 800.0), fc=np.full(6, 0.8), fv=0.1)
+    made = _pair(task, friction)
+    y_d = y.copy()
+    y_d[:3] += 0.01
+    for ctrl in made.values():
+        ctrl.set_target(y_d, q_guess=q)
+        ctrl.reset(q)
+    rng = np.random.default_rng(3)
+    for v in (np.zeros(6), rng.uniform(-0.5, 0.5, 6)):
+        _assert_same_step(made, q, v)
+        np.testing.assert_allclose(
+            made["numba"].last_output[3:], made["numpy"].last_output[3:], atol=1e-12
+        )
+
+
+@pytest.mark.parametrize("speed", [0.0, 1e-13, 1e-3])
+def test_backends_agree_at_rest_and_below_the_series_limit(pelican, speed):
+    """v = 0 (Psi = 0) and Psi dt below the series limit 1e-12 take the series branch."""
+    friction = opfric.DahlFriction(sigma0=[1500, 500], fc=[1.5, 0.5], fv=[0.5, 0.1])
+    assert (friction.sigma0 / friction.fc * speed * 1e-3 < 1e-12).all() == (speed < 1e-9)
+    task = opfric.PositionTask(pelican, axes="xz")
+    made = _pair(task, friction)
+    q = task.inverse_kinematics([0.3, -0.4], [0.5, 1.5])
+    for ctrl in made.values():
+        ctrl.set_target([0.32, -0.38], q_guess=q)
+        ctrl.reset(q, z_hat0=[3e-4, -2e-4])
+    v = np.array([speed, -speed])
+    for _ in range(5):
+        _assert_same_step(made, q, v)
+    fast = Plant(pelican, friction, backend="numba")
+    slow = Plant(pelican, friction, backend="numpy")
+    z = np.array([4e-4, -1e-4])
+    tau = np.array([3.0, -1.0])
+    compiled, reference = fast.advance(q, v, z, tau, 1e-3), slow.advance(q, v, z, tau, 1e-3)
+    for a, b in zip(compiled, reference, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("arm", ["pelican", "ur5"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_an_exactly_singular_start_is_a_singularity_on_both_backends(arm, backend, request):
+    """q0 = neutral(): the Pelican stretched out, ur5's wrist aligned; no ZeroDivisionError."""
+    robot = request.getfixturevalue(arm)
+    task = opfric.PositionTask(robot, axes="xz") if arm == "pelican" else opfric.PoseTask(robot)
+    friction = opfric.DahlFriction(np.full(robot.nv, 800.0), np.full(robot.nv, 0.8), 0.1)
+    ctrl = opfric.ResolvedAccelerationController(
+        task, kp=50, kv=20, compensation=COMPENSATIONS["dahl"](friction), backend=backend,
+        check_margins=False,
+    )  # fmt: skip
+    q_goal = robot.random_configuration(np.random.default_rng(5), margin=0.3)
+    ctrl.set_target(task.output(q_goal), q_guess=q_goal)
+    with pytest.raises(opfric.exceptions.SimulationSingularityError, match="kinematic singul"):
+        opfric.simulate(robot, ctrl, friction=friction, q0=robot.neutral(), duration=0.01)
+    try:
+        opfric.simulate(robot, ctrl, friction=friction, q0=robot.neutral(), duration=0.01)
+    except opfric.exceptions.SimulationSingularityError as exc:
+        traj = exc.trajectory
+    assert traj is not None and len(traj) <= 1
+    assert traj.status.startswith("singular")

@@ -8,14 +8,14 @@ only here:
 - the kinds, as :class:`~enum.IntEnum`: :class:`TaskKind`, :class:`CompensationKind`,
   :class:`FrictionKind`; a ``kernel_spec()`` returns one of the named tuples
   :class:`TaskSpec`, :class:`CompensationSpec`, :class:`FrictionSpec`;
-- the layout of the one parameter array each kernel reads: the fields in order
-  (:class:`ControlParam`, :class:`PlantParam`) and where each starts
-  (:func:`control_param_start`, :func:`plant_param_start`, plain functions that the
-  kernels compile too), filled by :func:`pack_control_parameters` and
-  :func:`pack_plant_parameters`;
+- the layout of the parameters: the control step's one parameter array, its fields in
+  order (:class:`ControlParam`) and where each starts (:func:`control_param_start`, a
+  plain function the kernel compiles too), filled by :func:`pack_control_parameters`;
+  the plant's parameters are rows of its one work array (:class:`PlantRow`, filled by
+  :func:`pack_plant_parameters`);
 - the rows of the control step's results and scratch (:class:`StepRow`,
-  :class:`StepMatrix`, :class:`StepInt`) and of the plant's work array
-  (:class:`PlantRow`);
+  :class:`StepMatrix`, :func:`step_matrix_start`, :class:`StepInt`) and of the plant's
+  work array (:class:`PlantRow`);
 - the series limit :data:`SERIES_LIMIT` and the scalar exact update
   :func:`relax_scalar` (``x+ = exp(-a h) x + phi b``), which both kernels compile and
   which :func:`opfric.friction.base.relax` vectorises;
@@ -53,7 +53,6 @@ __all__ = [
     "ControlParam",
     "FrictionKind",
     "FrictionSpec",
-    "PlantParam",
     "PlantRow",
     "StepInt",
     "StepMatrix",
@@ -64,9 +63,10 @@ __all__ = [
     "control_param_start",
     "pack_control_parameters",
     "pack_plant_parameters",
-    "plant_param_start",
     "relax_scalar",
     "step_int_start",
+    "step_matrix_start",
+    "step_work_rows",
 ]
 
 #: Below this value of ``a h``, ``(1 - exp(-a h)) / (a h)`` is replaced by ``1 - a h / 2``:
@@ -241,7 +241,7 @@ class StepRow(IntEnum):
 
 
 class StepMatrix(IntEnum):
-    """The (n, n) matrices after the rows in the control step's work array."""
+    """The (n, n) matrices below the rows in the control step's (rows, n) work array."""
 
     JACOBIAN = 0  #: the analytical Jacobian J of (6)
     LU = 1  #: LU factors of J
@@ -249,9 +249,15 @@ class StepMatrix(IntEnum):
     COUNT = 3  #: number of matrices
 
 
-def step_work_size(n: int) -> int:
-    """Length of the control step's float work array: the rows, then the matrices."""
-    return int(StepRow.COUNT) * n + int(StepMatrix.COUNT) * n * n
+def step_matrix_start(matrix: int, n: int) -> int:
+    """The work array's row where ``matrix`` (a :class:`StepMatrix`) starts: its rows are
+    ``[start, start + n)`` (slices, no reshape: numba's reshape costs 70 ns a call)."""
+    return StepRow.COUNT + matrix * n
+
+
+def step_work_rows(n: int) -> int:
+    """Rows of the control step's (rows, n) work array: the results, then the matrices."""
+    return int(step_matrix_start(StepMatrix.COUNT, n))
 
 
 class StepInt(IntEnum):
@@ -309,51 +315,39 @@ def pack_control_parameters(
     return params
 
 
-# --- the plant's parameters and work rows -------------------------------------------------
-
-
-class PlantParam(IntEnum):
-    """Fields of the plant step's parameter array, each of ``n`` numbers, in order."""
-
-    FV = 0  #: (n,) [N m s/rad]
-    FC = 1  #: (n,) [N m]
-    SIGMA0 = 2  #: (n,) [N m/rad]
-    PSI_PER_SPEED = 3  #: (n,) [1/rad]
-    END = 4  #: the array's length starts here
-
-
-def plant_param_start(field: int, n: int) -> int:
-    """Index where ``field`` (a :class:`PlantParam`) starts, for ``n`` joints."""
-    return field * n
-
-
-def pack_plant_parameters(spec: FrictionSpec, n: int) -> FloatArray:
-    """The plant step's parameter array (:class:`PlantParam`); unused fields are 0."""
-    params = np.zeros(plant_param_start(PlantParam.END, n))
-    fields = {
-        PlantParam.FV: spec.fv,
-        PlantParam.FC: spec.fc,
-        PlantParam.SIGMA0: spec.sigma0,
-        PlantParam.PSI_PER_SPEED: spec.psi_per_speed,
-    }
-    for field, values in fields.items():
-        if values.size:
-            start = plant_param_start(field, n)
-            params[start : start + n] = values
-    return params
+# --- the plant's work array: parameters and state ----------------------------------------
 
 
 class PlantRow(IntEnum):
-    """Rows of the plant's (rows, nq) work array (velocity-sized rows use ``nv`` entries)."""
+    """Rows of the plant's one (rows, nq) array: the friction parameters, then the state
+    and scratch of a step (a velocity-sized row uses its first ``nv`` entries)."""
 
-    Q = 0  #: configuration (nq,)
-    V = 1  #: joint velocity [rad/s]
-    Z = 2  #: friction state (its first ``state_dim`` entries)
-    TAU = 3  #: the held torque [N m]
-    NET = 4  #: tau - f(z, v), the torque given to ABA [N m]
-    Q_MID = 5  #: the midpoint configuration (nq,)
-    V_MID = 6  #: the midpoint velocity [rad/s]
-    COUNT = 7  #: number of rows
+    FV = 0  #: viscous coefficients [N m s/rad]
+    FC = 1  #: Coulomb levels [N m]
+    SIGMA0 = 2  #: bristle stiffnesses [N m/rad]
+    PSI_PER_SPEED = 3  #: sigma0 / fc [1/rad]
+    Q = 4  #: configuration (nq,)
+    V = 5  #: joint velocity [rad/s]
+    Z = 6  #: friction state (its first ``state_dim`` entries)
+    TAU = 7  #: the held torque [N m]
+    NET = 8  #: tau - f(z, v), the torque given to ABA [N m]
+    Q_MID = 9  #: the midpoint configuration (nq,)
+    V_MID = 10  #: the midpoint velocity [rad/s]
+    COUNT = 11  #: number of rows
+
+
+def pack_plant_parameters(spec: FrictionSpec, work: FloatArray) -> None:
+    """Write the friction parameters into their rows of the plant's ``work`` array (the
+    ones ``spec`` leaves empty are 0)."""
+    fields = {
+        PlantRow.FV: spec.fv,
+        PlantRow.FC: spec.fc,
+        PlantRow.SIGMA0: spec.sigma0,
+        PlantRow.PSI_PER_SPEED: spec.psi_per_speed,
+    }
+    for row, values in fields.items():
+        work[row] = 0.0
+        work[row, : values.size] = values
 
 
 # --- the backend ------------------------------------------------------------------------

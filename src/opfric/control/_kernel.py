@@ -28,13 +28,13 @@ from .._kernel_spec import (
     control_param_start,
     relax_scalar,
     step_int_start,
+    step_matrix_start,
 )
 
 _relax = njit(cache=True)(relax_scalar)
 _param_start = njit(cache=True)(control_param_start)
 _int_start = njit(cache=True)(step_int_start)
-_N_ROWS = int(StepRow.COUNT)  # reshape takes plain integers
-_N_MATRICES = int(StepMatrix.COUNT)
+_matrix_start = njit(cache=True)(step_matrix_start)
 
 
 @njit(cache=True)
@@ -151,7 +151,7 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         v: measured joint velocity.
         params: the :class:`~opfric._kernel_spec.ControlParam` fields.
         state: (2, n), the observer's x and v_last, updated in place.
-        work: the :class:`~opfric._kernel_spec.StepRow` rows, then the
+        work: (rows, n): the :class:`~opfric._kernel_spec.StepRow` rows, then the
             :class:`~opfric._kernel_spec.StepMatrix` matrices, written.
         ints: the :class:`~opfric._kernel_spec.StepInt` fields (pivots written).
 
@@ -163,18 +163,18 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         below the task's limit (the results are computed all the same).
     """
     n = v.shape[0]
-    rows_end = _N_ROWS * n
-    out = work[:rows_end].reshape((_N_ROWS, n))
-    mats = work[rows_end:].reshape((_N_MATRICES, n, n))
     tau, u, y, err, z_hat = (
-        out[StepRow.TAU],
-        out[StepRow.U],
-        out[StepRow.Y],
-        out[StepRow.ERROR],
-        out[StepRow.Z_HAT],
+        work[StepRow.TAU],
+        work[StepRow.U],
+        work[StepRow.Y],
+        work[StepRow.ERROR],
+        work[StepRow.Z_HAT],
     )
-    jdv, rhs, jv, col = out[StepRow.JDV], out[StepRow.RHS], out[StepRow.JV], out[StepRow.COLUMN]
-    Ja, lu = mats[StepMatrix.JACOBIAN], mats[StepMatrix.LU]
+    jdv, rhs, jv = work[StepRow.JDV], work[StepRow.RHS], work[StepRow.JV]
+    col = work[StepRow.COLUMN]
+    ja0 = _matrix_start(StepMatrix.JACOBIAN, n)
+    lu0 = _matrix_start(StepMatrix.LU, n)
+    Ja, lu = work[ja0 : ja0 + n], work[lu0 : lu0 + n]
     task_kind = ints[StepInt.TASK_KIND]
     comp_kind = ints[StepInt.COMPENSATION_KIND]
     rows0 = _int_start(StepInt.ROWS, n)
@@ -304,7 +304,8 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         return REPRESENTATION_SINGULAR
     if task_kind == TaskKind.POSITION:
         return _condition_1(Ja, lu, piv, col)
-    lu_geometric = mats[StepMatrix.LU_GEOMETRIC]
+    lug0 = _matrix_start(StepMatrix.LU_GEOMETRIC, n)
+    lu_geometric = work[lug0 : lug0 + n]
     if not _lu_factor(J6, lu_geometric, piv):
         return math.inf
     return _condition_1(J6, lu_geometric, piv, col)

@@ -14,7 +14,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._kernel_spec import StepMatrix, StepRow, step_work_size
+from .._kernel_spec import StepMatrix, StepRow, step_matrix_start, step_work_rows
 from .._validation import FloatArray, gain_matrix, positive_scalar
 from .._warnings import warn
 from ..exceptions import ShapeError, WrongTypeError
@@ -79,11 +79,11 @@ class TaskSpaceController(ABC):
         self._kp = gain_matrix("kp", kp, n)  # (n, n)
         self._kv_size = n if kv_space == "task" else self.robot.nv
         self._kv = gain_matrix("kv", kv, self._kv_size)
-        self.compensation = compensation if compensation is not None else NoCompensation()
-        if self.compensation.n_joints not in (None, self.robot.nv):
+        self._compensation = compensation if compensation is not None else NoCompensation()
+        if self._compensation.n_joints not in (None, self.robot.nv):
             raise ShapeError(
-                f"compensation {self.compensation!r}",
-                (self.compensation.n_joints or 0,),
+                f"compensation {self._compensation!r}",
+                (self._compensation.n_joints or 0,),
                 f"parameters for the robot's {self.robot.nv} joints",
             )
         self.dt = positive_scalar("dt", dt)
@@ -93,10 +93,20 @@ class TaskSpaceController(ABC):
         self._q_reset: FloatArray | None = None
         self._last_state: TaskState | None = None
         # results of the last step and scratch: the StepRow rows, then StepMatrix matrices
-        self._work = np.zeros(step_work_size(n))
-        rows = int(StepRow.COUNT) * n
-        self._out = self._work[:rows].reshape(StepRow.COUNT, n)
-        self._mats = self._work[rows:].reshape(StepMatrix.COUNT, n, n)
+        self._work = np.zeros((step_work_rows(n), n))
+        self._out = self._work[: StepRow.COUNT]
+        start = step_matrix_start(StepMatrix.JACOBIAN, n)
+        self._jacobian = self._work[start : start + n]  # the compiled step's J
+        # the result rows, as views made once (read every sample by the simulator)
+        self._y_row: FloatArray = self._out[StepRow.Y]
+        self._error_row: FloatArray = self._out[StepRow.ERROR]
+        self._u_row: FloatArray = self._out[StepRow.U]
+        self._z_hat_row: FloatArray = self._out[StepRow.Z_HAT, : self._compensation.state_dim]
+
+    @property
+    def compensation(self) -> Compensation:
+        """The friction compensation, fixed at construction (it owns the observer state)."""
+        return self._compensation
 
     # --- gains ----------------------------------------------------------------------------
 
@@ -128,26 +138,22 @@ class TaskSpaceController(ABC):
     @property
     def last_output(self) -> FloatArray:
         """y = h(q) at the last step, shape (dim,)."""
-        row: FloatArray = self._out[StepRow.Y]
-        return row
+        return self._y_row
 
     @property
     def last_error(self) -> FloatArray:
         """The pose error y_d - y at the last step, shape (dim,)."""
-        row: FloatArray = self._out[StepRow.ERROR]
-        return row
+        return self._error_row
 
     @property
     def last_u(self) -> FloatArray:
         """The joint acceleration u the last step commanded [rad/s^2], shape (nv,)."""
-        row: FloatArray = self._out[StepRow.U]
-        return row
+        return self._u_row
 
     @property
     def last_z_hat(self) -> FloatArray:
         """The friction state estimate used in the last torque, shape (state_dim,)."""
-        row: FloatArray = self._out[StepRow.Z_HAT, : self.compensation.state_dim]
-        return row
+        return self._z_hat_row
 
     @property
     def last_state(self) -> TaskState | None:
@@ -190,7 +196,7 @@ class TaskSpaceController(ABC):
         vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
         self._q_reset = qq
         self.compensation.reset(vv, z_hat0)
-        self._out[StepRow.Z_HAT, : self.compensation.state_dim] = self.compensation.z_hat
+        self._z_hat_row[:] = self._compensation.z_hat
         self._pack()
         if self.check_margins:
             margins = discrete_margins(self, qq)
@@ -215,12 +221,12 @@ class TaskSpaceController(ABC):
 
         ``z_hat`` is read before the advance: it is the estimate the torque used.
         """
-        comp, out = self.compensation, self._out
+        comp = self._compensation
         if comp.state_dim:
-            out[StepRow.Z_HAT, : comp.state_dim] = comp.z_hat
+            self._z_hat_row[:] = comp.z_hat
         comp.advance(v, u, self.dt)
         self._last_state = state
-        out[StepRow.U], out[StepRow.Y], out[StepRow.ERROR] = u, state.y, error
+        self._u_row[:], self._y_row[:], self._error_row[:] = u, state.y, error
 
     def _result(self, tau: FloatArray, out: FloatArray | None) -> FloatArray:
         """The torque of the NumPy path, recorded, in ``out`` if given."""

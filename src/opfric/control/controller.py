@@ -13,7 +13,6 @@ from .._kernel_spec import (
     REPRESENTATION_SINGULAR,
     RPY_PITCH,
     StepInt,
-    StepMatrix,
     StepRow,
     TaskKind,
     choose_backend,
@@ -33,6 +32,8 @@ from .compensation import Compensation
 from .margins import MarginWarning
 
 __all__ = ["BACKENDS", "MarginWarning", "ResolvedAccelerationController"]
+
+_LARGEST = float(np.finfo(np.float64).max)  # the compiled step returns inf when J is singular
 
 
 class ResolvedAccelerationController(TaskSpaceController):
@@ -100,6 +101,7 @@ class ResolvedAccelerationController(TaskSpaceController):
         self._frame_id = self.task.frame_id
         self._terms = self.robot.compute_terms_raw
         self._status = math.nan  # what the last compiled step returned
+        self._dim = self.task.dim
         self._J6: FloatArray | None = None  # its frame Jacobian (Pinocchio's array)
         self._pose = False
         self._min_cos_pitch = 0.0
@@ -175,7 +177,7 @@ class ResolvedAccelerationController(TaskSpaceController):
         self._status = status
         self._J6 = J6
         self._last_state = None
-        if status < 0.0 or status == math.inf:
+        if status < 0.0 or status > _LARGEST:
             self._raise_singular(q, status)
         if out is None:
             return self._tau.copy()
@@ -206,7 +208,7 @@ class ResolvedAccelerationController(TaskSpaceController):
         """The compiled step's singular outcomes, as the NumPy path raises them."""
         q_list = np.asarray(q).tolist()
         if status == REPRESENTATION_SINGULAR:
-            rpy = self._out[StepRow.Y, 3:6]
+            rpy = self._y_row[3:6]
             cond = float(np.linalg.cond(rpy_rate_matrix(rpy)))
             raise RepresentationSingularityError(
                 q_list, cond, self.task.max_condition, float(rpy[RPY_PITCH - 3])
@@ -217,7 +219,7 @@ class ResolvedAccelerationController(TaskSpaceController):
     def last_state(self) -> TaskState | None:
         """Output and analytical Jacobian of the last step (``jacobian_dot`` may be None)."""
         if self._last_state is None and self.backend == "numba" and self._J6 is not None:
-            Ja = self._mats[StepMatrix.JACOBIAN].copy()
+            Ja = self._jacobian.copy()
             geometric = self._J6 if self._pose else Ja
             self._last_state = TaskState(self.last_output.copy(), Ja, None, geometric)
         return self._last_state
@@ -229,8 +231,8 @@ class ResolvedAccelerationController(TaskSpaceController):
         (``cond_2 <= n cond_1``); the SVD of :meth:`Task.check_singularity` runs only
         when that bound does not settle it.
         """
-        if self.backend == "numba" and self.task.dim * self._status <= self.task.max_condition:
-            return
+        if self._dim * self._status <= self.task.max_condition:
+            return  # the compiled step's bound settles it (NaN for the NumPy path: never)
         state = self.last_state
         if state is not None:
             self.task.check_singularity(state, q)

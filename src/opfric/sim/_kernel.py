@@ -5,7 +5,8 @@ Between Pinocchio's ABA calls, a splitting substep does a few small vector opera
 costs about a microsecond with NumPy, and a call of a compiled function about a tenth of
 that plus some 50 ns per argument, so a control period makes three kinds of calls here,
 each doing everything between two ABA calls on one work array
-(:class:`~opfric._kernel_spec.PlantRow`): :func:`plant_begin`, then per substep
+(:class:`~opfric._kernel_spec.PlantRow`, which also holds the friction parameters):
+:func:`plant_begin`, then per substep
 :func:`plant_midpoint` and :func:`plant_finish`. Friction kinds known here:
 :class:`~opfric._kernel_spec.FrictionKind`; other models run the NumPy path.
 ``tests/test_kernel.py`` checks that both paths give the same run.
@@ -22,46 +23,35 @@ import math
 import numpy as np
 from numba import njit
 
-from .._kernel_spec import (
-    FrictionKind,
-    PlantParam,
-    PlantRow,
-    plant_param_start,
-    relax_scalar,
-)
+from .._kernel_spec import FrictionKind, PlantRow, relax_scalar
 
 _relax = njit(cache=True)(relax_scalar)
-_param_start = njit(cache=True)(plant_param_start)
 
 
 @njit(cache=True)
 def _relax_and_net(  # pragma: no cover - compiled
-    kind: int, params: np.ndarray, work: np.ndarray, v_row: int, h: float
+    kind: int, work: np.ndarray, n: int, v_row: int, h: float
 ) -> None:
     """Advance z over ``h`` with the velocity of row ``v_row`` held (``h = 0``: no change),
-    then ``NET = TAU - f(z, v)``."""
-    n = params.shape[0] // PlantParam.END
-    fv0 = _param_start(PlantParam.FV, n)
-    fc0 = _param_start(PlantParam.FC, n)
-    sigma00 = _param_start(PlantParam.SIGMA0, n)
-    pps0 = _param_start(PlantParam.PSI_PER_SPEED, n)
+    then ``NET = TAU - f(z, v)``, for the first ``n`` entries."""
     v, z = work[v_row], work[PlantRow.Z]
     tau, net = work[PlantRow.TAU], work[PlantRow.NET]
+    fv, fc = work[PlantRow.FV], work[PlantRow.FC]
+    sigma0, psi_per_speed = work[PlantRow.SIGMA0], work[PlantRow.PSI_PER_SPEED]
     for i in range(n):
-        f = params[fv0 + i] * v[i]
+        f = fv[i] * v[i]
         if kind == FrictionKind.DAHL:
             if h > 0.0:
-                z[i] = _relax(z[i], params[pps0 + i] * abs(v[i]), v[i], h)
-            f += params[sigma00 + i] * z[i]
+                z[i] = _relax(z[i], psi_per_speed[i] * abs(v[i]), v[i], h)
+            f += sigma0[i] * z[i]
         elif kind == FrictionKind.COULOMB:
-            f += params[fc0 + i] * np.sign(v[i])
+            f += fc[i] * np.sign(v[i])
         net[i] = tau[i] - f
 
 
 @njit(cache=True)
 def plant_begin(  # pragma: no cover - compiled
     kind: int,
-    params: np.ndarray,
     work: np.ndarray,
     q: np.ndarray,
     v: np.ndarray,
@@ -78,12 +68,12 @@ def plant_begin(  # pragma: no cover - compiled
         work[PlantRow.TAU, i] = tau[i]
     for i in range(z.shape[0]):
         work[PlantRow.Z, i] = z[i]
-    _relax_and_net(kind, params, work, PlantRow.V, h)
+    _relax_and_net(kind, work, n, PlantRow.V, h)
 
 
 @njit(cache=True)
 def plant_midpoint(  # pragma: no cover - compiled
-    kind: int, params: np.ndarray, work: np.ndarray, a1: np.ndarray, h: float
+    kind: int, work: np.ndarray, a1: np.ndarray, h: float
 ) -> None:
     """The midpoint of a substep of ``h``: ``V_MID = V + h/2 a1``, ``Q_MID = Q + h/2 V``
     (when ``nq == nv``), and NET at ``V_MID`` (z held)."""
@@ -95,12 +85,12 @@ def plant_midpoint(  # pragma: no cover - compiled
         work[PlantRow.V_MID, i] = vi + half * a1[i]
         if direct:
             work[PlantRow.Q_MID, i] = work[PlantRow.Q, i] + half * vi
-    _relax_and_net(kind, params, work, PlantRow.V_MID, 0.0)
+    _relax_and_net(kind, work, n, PlantRow.V_MID, 0.0)
 
 
 @njit(cache=True)
 def plant_finish(  # pragma: no cover - compiled
-    kind: int, params: np.ndarray, work: np.ndarray, a2: np.ndarray, h: float, h_relax: float
+    kind: int, work: np.ndarray, a2: np.ndarray, h: float, h_relax: float
 ) -> None:
     """The end of a substep of ``h``: ``Q += h V_MID`` (when ``nq == nv``),
     ``V += h a2``, then z over ``h_relax`` with the new V held, and NET."""
@@ -110,7 +100,7 @@ def plant_finish(  # pragma: no cover - compiled
         if direct:
             work[PlantRow.Q, i] += h * work[PlantRow.V_MID, i]
         work[PlantRow.V, i] += h * a2[i]
-    _relax_and_net(kind, params, work, PlantRow.V, h_relax)
+    _relax_and_net(kind, work, n, PlantRow.V, h_relax)
 
 
 @njit(cache=True)
