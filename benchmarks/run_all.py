@@ -10,6 +10,7 @@ nothing). The same is ``opfric bench [--json out.json]``.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from opfric import bench
@@ -21,6 +22,5 @@ if __name__ == "__main__":
     parser.add_argument("--quick", action="store_true", help="tiny iteration counts")
     args = parser.parse_args()
     if args.quick:
-        bench.main(quick=True)
-    else:
-        bench.main(json_path=HERE / "results.json", plot=HERE / "scaling.png")
+        sys.exit(bench.main(quick=True))
+    sys.exit(bench.main(json_path=HERE / "results.json", plot=HERE / "scaling.png"))

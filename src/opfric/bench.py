@@ -4,17 +4,30 @@ Every time is a median over interleaved repeats, and every speed claim a ratio a
 baseline timed in the same run, because the machines are shared and noisy:
 
 - control step: one ``ResolvedAccelerationController.step`` per compensation, against
-  the *floor* (the Pinocchio calls alone that one step needs) and the *reference* (the
-  same step computed with NumPy operations, straight from (7)-(9): ``backend="numpy"``);
+  the *floor* (the Pinocchio calls alone that one step needs: 6) and the *reference*
+  (the same step computed with NumPy operations, straight from (7)-(9):
+  ``backend="numpy"``); beside its median, its tail latency (p99, p99.9 and the largest
+  of many single calls after a warm-up);
+- simulated sample: one 1 ms sample of a closed loop (the control step, the torque
+  clip, the plant over two substeps, the speed check), against the Pinocchio calls it
+  makes (the step's 6 and 4 ABA);
 - simulation: the real-time factor of closed-loop runs with Dahl friction in the plant,
-  beside the largest deviation of the tip from a tight ``solve_ivp`` Radau reference;
+  median of repeats interleaved between the arms, by wall clock and by CPU time (the
+  machine's other load inflates the first), beside the largest deviation of the tip
+  from a tight ``solve_ivp`` Radau reference;
 - scaling: the control step and the plant step against the number of joints.
+
+Progress goes to stderr; on Ctrl-C, the units finished so far are reported and saved.
+Times are in microseconds and batches short (tens of calls), so that a preempted batch
+is an outlier the median discards.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
+import sys
 import time
 from collections.abc import Callable, Sequence
 from functools import partial
@@ -24,30 +37,42 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._files import check_output_path, write_text
 from .control import ResolvedAccelerationController
+from .control.registry import PAPER_COMPENSATIONS
 from .experiments import Scenario, build_scenario, paper_scenario
 from .friction import DahlFriction
 from .robot import Robot, load_robot
 from .sim import simulate
 from .sim.simulator import Plant
 
-COMPENSATIONS = ("none", "viscous", "coulomb", "dahl")
+#: the laws of the step table: the paper's four (from the registry)
+COMPENSATIONS = PAPER_COMPENSATIONS
 TARGET_STEP_OVER_FLOOR = 3.0
+TARGET_SAMPLE_OVER_FLOOR = 2.0
 TARGET_REAL_TIME = {"pelican": 20.0, "ur5": 5.0}
 TARGET_DEVIATION = 1e-5  # [m]
+EXIT_INTERRUPTED = 130
+
+Progress = Callable[[str], None]
+
+
+def _quiet(_line: str) -> None:
+    return None
 
 
 def time_interleaved(
-    functions: dict[str, Callable[[], object]], *, repeats: int = 30, number: int = 200
+    functions: dict[str, Callable[[], object]], *, repeats: int = 300, number: int = 20
 ) -> dict[str, float]:
     """Median time per call [us] of each function, the functions timed in turn.
 
-    Interleaving puts every function under the same load: a burst of activity from
-    another process slows all of them in the same repeat, and the median discards it.
+    Each repeat times a batch of ``number`` calls of every function in turn, so that a
+    burst of activity from another process slows all of them in the same repeat, and the
+    median over the ``repeats`` discards it.
     """
     samples: dict[str, list[float]] = {name: [] for name in functions}
-    for f in functions.values():  # warm-up (and numba compilation)
-        for _ in range(max(10, number // 10)):
+    for f in functions.values():  # warm-up
+        for _ in range(max(10, number)):
             f()
     for _ in range(repeats):
         for name, f in functions.items():
@@ -58,8 +83,28 @@ def time_interleaved(
     return {name: float(np.median(s)) for name, s in samples.items()}
 
 
+def latency(f: Callable[[], object], *, calls: int, warm_up: int = 1000) -> dict[str, float]:
+    """Percentiles of single calls of ``f`` [us] after ``warm_up`` calls: the median, p99,
+    p99.9 and the largest (each call timed on its own; the timer adds about 0.05 us)."""
+    for _ in range(warm_up):
+        f()
+    times = np.empty(calls)
+    clock = time.perf_counter_ns
+    for i in range(calls):
+        t0 = clock()
+        f()
+        times[i] = clock() - t0
+    times /= 1e3
+    return {
+        "p50_us": float(np.percentile(times, 50)),
+        "p99_us": float(np.percentile(times, 99)),
+        "p999_us": float(np.percentile(times, 99.9)),
+        "max_us": float(times.max()),
+    }
+
+
 def pelican_arm() -> Scenario:
-    """The paper's experiment on the bundled Pelican (PELICAN.md)."""
+    """The paper's experiment on the bundled Pelican (docs/pelican.md)."""
     return paper_scenario()
 
 
@@ -78,6 +123,14 @@ def _controller(arm: Scenario, comp: str, backend: str) -> ResolvedAccelerationC
 def _label(arm: Scenario) -> str:
     locked = f", {len(arm.robot.locked_joints)} joints locked" if arm.robot.locked_joints else ""
     return f"{arm.robot.name}{locked}"
+
+
+def _moving_state(arm: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """A configuration near the start and a velocity, seeded: what a step sees mid-move."""
+    rng = np.random.default_rng(0)
+    q = arm.robot.integrate(arm.q0, 0.05 * rng.standard_normal(arm.robot.nv))
+    v = 0.3 * rng.standard_normal(arm.robot.nv)
+    return q, v
 
 
 def floor_function(robot: Robot, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
@@ -103,23 +156,44 @@ def floor_function(robot: Robot, q: np.ndarray, v: np.ndarray) -> Callable[[], o
     return floor
 
 
-def bench_control_step(arm: Scenario, *, repeats: int, number: int) -> list[dict[str, Any]]:
-    """Step, floor and reference times [us] for each compensation on ``arm``."""
-    rng = np.random.default_rng(0)
-    q = arm.robot.integrate(arm.q0, 0.05 * rng.standard_normal(arm.robot.nv))
-    v = 0.3 * rng.standard_normal(arm.robot.nv)
+def sample_floor_function(
+    robot: Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray, *, aba_calls: int = 4
+) -> Callable[[], object]:
+    """The Pinocchio calls of one simulated sample: the step's (:func:`floor_function`) and
+    the plant's ``aba_calls`` ABA calls (two per splitting substep)."""
+    model, data = robot.model, robot.data
+    step_floor = floor_function(robot, q, v)
+    aba = pin.aba
+
+    def floor() -> object:
+        step_floor()
+        for _ in range(aba_calls):
+            aba(model, data, q, v, tau)
+        return None
+
+    return floor
+
+
+def bench_control_step(
+    arm: Scenario, *, repeats: int, number: int, calls: int
+) -> list[dict[str, Any]]:
+    """Step, floor and reference times [us] for each compensation on ``arm``, with the
+    step's tail latency over ``calls`` single calls."""
+    q, v = _moving_state(arm)
     rows = []
     for comp in COMPENSATIONS:
         fast, ref = _controller(arm, comp, "numba"), _controller(arm, comp, "numpy")
+        step = partial(fast.step, q, v)
         t = time_interleaved(
             {
                 "floor": floor_function(arm.robot, q, v),
-                "step": partial(fast.step, q, v),
+                "step": step,
                 "reference": partial(ref.step, q, v),
             },
             repeats=repeats,
             number=number,
         )
+        tail = latency(step, calls=calls, warm_up=min(1000, calls))
         rows.append(
             {
                 "arm": arm.robot.name,
@@ -130,37 +204,104 @@ def bench_control_step(arm: Scenario, *, repeats: int, number: int) -> list[dict
                 "reference_us": t["reference"],
                 "step_over_floor": t["step"] / t["floor"],
                 "reference_over_step": t["reference"] / t["step"],
+                **{f"step_{key}": value for key, value in tail.items()},
             }
         )
     return rows
 
 
-def bench_simulation(
-    arm: Scenario, *, duration: float, reference_duration: float
-) -> dict[str, Any]:
-    """Real-time factor of a closed-loop run, and its deviation from the Radau reference."""
-    ctrl = _controller(arm, "dahl", "auto")
-    run = partial(simulate, arm.robot, ctrl, friction=arm.plant, q0=arm.q0)
-    run(duration=0.05)  # warm-up, compilation
-    t0 = time.perf_counter()
-    fast = run(duration=duration)
-    wall = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    ref = run(duration=reference_duration, integrator="radau")
-    wall_ref = time.perf_counter() - t0
-    n = len(ref)
-    deviation = float(np.linalg.norm(fast.y[:n, :3] - ref.y[:, :3], axis=1).max())
+def bench_sample(arm: Scenario, *, repeats: int, number: int) -> dict[str, Any]:
+    """One simulated 1 ms sample (Dahl observer, Dahl plant, two substeps) against the
+    Pinocchio calls it makes, with its parts timed beside it."""
+    q, v = _moving_state(arm)
+    robot = arm.robot
+    ctrl = _controller(arm, "dahl", "numba")
+    plant = Plant(robot, arm.plant, substeps=2)
+    z, zero = arm.plant.initial_state(), np.zeros(robot.nv)
+    limit = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
+    saturated = np.zeros(robot.nv, dtype=bool)
+    dt = ctrl.dt
+
+    def sample() -> object:
+        tau = ctrl.step(q, v)
+        plant.clip_torque(tau, limit, saturated)
+        state = plant.advance(q, v, z, tau, dt)
+        plant.within_speed(state[1], 100.0)
+        return state
+
+    t = time_interleaved(
+        {
+            "floor": sample_floor_function(robot, q, v, zero),
+            "sample": sample,
+            "step": partial(ctrl.step, q, v),
+            "plant": partial(plant.advance, q, v, z, zero, dt),
+        },
+        repeats=repeats,
+        number=number,
+    )
     return {
-        "arm": arm.robot.name,
-        "duration_s": duration,
-        "wall_s": wall,
-        "real_time_factor": duration / wall,
-        "reference_duration_s": reference_duration,
-        "reference_real_time_factor": reference_duration / wall_ref,
-        "max_tip_deviation_m": deviation,
-        "control_rate_hz": 1.0 / ctrl.dt,
-        "substeps": 2,
+        "arm": robot.name,
+        "sample_us": t["sample"],
+        "floor_us": t["floor"],
+        "sample_over_floor": t["sample"] / t["floor"],
+        "step_us": t["step"],
+        "plant_us": t["plant"],
+        "pinocchio_calls": 10,
     }
+
+
+def bench_simulation(
+    arms: Sequence[Scenario],
+    *,
+    duration: dict[str, float],
+    reference_duration: dict[str, float],
+    repeats: int,
+    progress: Progress = _quiet,
+) -> list[dict[str, Any]]:
+    """Real-time factor of closed-loop runs (median of ``repeats`` interleaved between the
+    arms), and each run's deviation from the Radau reference (computed once)."""
+    runs, rates = {}, {}
+    for arm in arms:
+        ctrl = _controller(arm, "dahl", "auto")
+        runs[arm.robot.name] = partial(simulate, arm.robot, ctrl, friction=arm.plant, q0=arm.q0)
+        rates[arm.robot.name] = 1.0 / ctrl.dt
+        runs[arm.robot.name](duration=0.05)  # warm-up
+    wall: dict[str, list[float]] = {name: [] for name in runs}
+    cpu: dict[str, list[float]] = {name: [] for name in runs}
+    fast = {}
+    for r in range(repeats):
+        for name, run in runs.items():
+            progress(f"simulation {name}, repeat {r + 1}/{repeats}")
+            w0, c0 = time.perf_counter(), time.process_time()
+            fast[name] = run(duration=duration[name])
+            cpu[name].append(time.process_time() - c0)
+            wall[name].append(time.perf_counter() - w0)
+    rows = []
+    for name, run in runs.items():
+        progress(f"simulation {name}: Radau reference over {reference_duration[name]:g} s")
+        t0 = time.perf_counter()
+        ref = run(duration=reference_duration[name], integrator="radau")
+        wall_ref = time.perf_counter() - t0
+        n = len(ref)
+        deviation = float(np.linalg.norm(fast[name].y[:n, :3] - ref.y[:, :3], axis=1).max())
+        wall_s, cpu_s = float(np.median(wall[name])), float(np.median(cpu[name]))
+        rows.append(
+            {
+                "arm": name,
+                "duration_s": duration[name],
+                "repeats": repeats,
+                "wall_s": wall_s,
+                "cpu_s": cpu_s,
+                "real_time_factor": duration[name] / wall_s,
+                "cpu_real_time_factor": duration[name] / cpu_s,
+                "reference_duration_s": reference_duration[name],
+                "reference_real_time_factor": reference_duration[name] / wall_ref,
+                "max_tip_deviation_m": deviation,
+                "control_rate_hz": rates[name],
+                "substeps": 2,
+            }
+        )
+    return rows
 
 
 def planar_chain(n: int) -> Robot:
@@ -179,7 +320,7 @@ def planar_chain(n: int) -> Robot:
 
 
 def bench_scaling(
-    *, repeats: int, number: int, chain_lengths: Sequence[int]
+    *, repeats: int, number: int, chain_lengths: Sequence[int], progress: Progress = _quiet
 ) -> list[dict[str, Any]]:
     """Control step (Dahl observer) for 2, 3, 6 joints; plant step for longer chains."""
     rows: list[dict[str, Any]] = []
@@ -190,6 +331,7 @@ def bench_scaling(
     )
     arms = [pelican_arm(), build_scenario(z1), ur5_arm()]
     for arm in arms:
+        progress(f"scaling: {_label(arm)}")
         step = _controller(arm, "dahl", "numba")
         plant = Plant(arm.robot, arm.plant)
         q, v = arm.q0, np.full(arm.robot.nv, 0.2)
@@ -206,6 +348,7 @@ def bench_scaling(
             {"robot": _label(arm), "nv": arm.robot.nv, "step_us": t["step"], "plant_us": t["plant"]}
         )
     for n in chain_lengths:
+        progress(f"scaling: planar chain of {n} joints")
         robot = planar_chain(n)
         fc = np.full(n, 1.0)
         plant = Plant(robot, DahlFriction(sigma0=fc / 1e-3, fc=fc, fv=0.1))
@@ -227,7 +370,7 @@ def bench_scaling(
 
 
 def machine() -> dict[str, str]:
-    """What the numbers were measured on."""
+    """What the numbers were measured on, and when."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -238,9 +381,12 @@ def machine() -> dict[str, str]:
         pass
     import numba
 
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return {
         "cpu": cpu,
-        "cores": str(len(__import__("os").sched_getaffinity(0))),
+        "cores": str(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else ""),
+        "load_average_1min": f"{load:.2f}",
+        "date": time.strftime("%Y-%m-%d %H:%M %Z"),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "pinocchio": pin.__version__,
@@ -249,62 +395,105 @@ def machine() -> dict[str, str]:
     }
 
 
-def run(*, quick: bool = False) -> dict[str, Any]:
-    """All the benchmarks; ``quick`` makes every count tiny (for the test suite)."""
-    repeats, number = (3, 5) if quick else (30, 200)
-    pelican, ur5 = pelican_arm(), ur5_arm()
-    control = bench_control_step(pelican, repeats=repeats, number=number)
-    control += bench_control_step(ur5, repeats=repeats, number=number)
-    if quick:
-        sims = [
-            bench_simulation(pelican, duration=0.1, reference_duration=0.02),
-            bench_simulation(ur5, duration=0.05, reference_duration=0.01),
-        ]
-    else:
-        sims = [
-            bench_simulation(pelican, duration=10.0, reference_duration=10.0),
-            bench_simulation(ur5, duration=5.0, reference_duration=5.0),
-        ]
-    scaling = bench_scaling(
-        repeats=repeats, number=number, chain_lengths=(6, 12) if quick else (6, 12, 24, 48)
-    )
-    return {
+def run(*, quick: bool = False, progress: Progress = _quiet) -> dict[str, Any]:
+    """All the benchmarks; ``quick`` makes every count tiny (for the test suite).
+
+    On Ctrl-C the result so far comes back with ``"interrupted": True`` (the unit that
+    was running is dropped).
+    """
+    repeats, number = (4, 5) if quick else (300, 20)
+    calls = 500 if quick else 20_000
+    result: dict[str, Any] = {
         "machine": machine(),
         "quick": quick,
-        "control_step": control,
-        "simulation": sims,
-        "scaling": scaling,
+        "interrupted": False,
+        "control_step": [],
+        "sample": [],
+        "simulation": [],
+        "scaling": [],
         "targets": {
             "step_over_floor_max": TARGET_STEP_OVER_FLOOR,
+            "sample_over_floor_max": TARGET_SAMPLE_OVER_FLOOR,
             "real_time_factor_min": TARGET_REAL_TIME,
             "max_tip_deviation_m": TARGET_DEVIATION,
         },
     }
+    try:
+        arms = [pelican_arm(), ur5_arm()]
+        for arm in arms:
+            progress(f"control step: {arm.robot.name}, {len(COMPENSATIONS)} compensations")
+            result["control_step"] += bench_control_step(
+                arm, repeats=repeats, number=number, calls=calls
+            )
+        for arm in arms:
+            progress(f"simulated sample: {arm.robot.name}")
+            result["sample"].append(bench_sample(arm, repeats=repeats, number=number))
+        if quick:
+            durations, references = {"pelican": 0.1, "ur5": 0.05}, {"pelican": 0.02, "ur5": 0.01}
+        else:
+            durations = references = {"pelican": 10.0, "ur5": 5.0}
+        result["simulation"] = bench_simulation(
+            arms,
+            duration=durations,
+            reference_duration=references,
+            repeats=1 if quick else 5,
+            progress=progress,
+        )
+        result["scaling"] = bench_scaling(
+            repeats=repeats,
+            number=number,
+            chain_lengths=(6, 12) if quick else (6, 12, 24, 48),
+            progress=progress,
+        )
+    except KeyboardInterrupt:
+        result["interrupted"] = True
+    return result
 
 
 def format_report(result: dict[str, Any]) -> str:
-    """The tables ``opfric bench`` prints."""
-    lines = ["Control step [us] (median of interleaved repeats; floor = the Pinocchio calls alone)"]
+    """The tables ``opfric bench`` prints (those of the units that finished)."""
+    lines = [
+        "Control step [us] (median of interleaved repeats; floor = its 6 Pinocchio calls "
+        "alone; p99 / p99.9 / max of single calls after a warm-up)"
+    ]
     lines.append(
-        f"{'arm':8s} {'compensation':12s} {'step':>8s} {'floor':>8s} {'numpy ref':>10s} "
-        f"{'step/floor':>11s} {'ref/step':>9s}"
+        f"{'arm':8s} {'compensation':12s} {'step':>7s} {'floor':>7s} {'numpy ref':>9s} "
+        f"{'step/floor':>10s} {'ref/step':>8s} {'p99':>7s} {'p99.9':>7s} {'max':>8s}"
     )
     for r in result["control_step"]:
         lines.append(
-            f"{r['arm']:8s} {r['compensation']:12s} {r['step_us']:8.2f} {r['floor_us']:8.2f} "
-            f"{r['reference_us']:10.2f} {r['step_over_floor']:11.2f} "
-            f"{r['reference_over_step']:9.2f}"
+            f"{r['arm']:8s} {r['compensation']:12s} {r['step_us']:7.2f} {r['floor_us']:7.2f} "
+            f"{r['reference_us']:9.2f} {r['step_over_floor']:10.2f} "
+            f"{r['reference_over_step']:8.2f} {r['step_p99_us']:7.1f} {r['step_p999_us']:7.1f} "
+            f"{r['step_max_us']:8.1f}"
         )
     lines.append("")
-    lines.append("Simulation at 1 kHz control, Dahl friction in the plant and the Dahl observer")
     lines.append(
-        f"{'arm':8s} {'sim [s]':>8s} {'wall [s]':>9s} {'x real time':>12s} "
-        f"{'max |tip - Radau| [m]':>22s}"
+        "Simulated 1 ms sample [us] (step + torque clip + plant over 2 substeps + speed check; "
+        "floor = its 10 Pinocchio calls: 6 + 4 ABA)"
+    )
+    lines.append(
+        f"{'arm':8s} {'sample':>7s} {'floor':>7s} {'sample/floor':>12s} {'step':>7s} {'plant':>7s}"
+    )
+    for s in result["sample"]:
+        lines.append(
+            f"{s['arm']:8s} {s['sample_us']:7.2f} {s['floor_us']:7.2f} "
+            f"{s['sample_over_floor']:12.2f} {s['step_us']:7.2f} {s['plant_us']:7.2f}"
+        )
+    lines.append("")
+    lines.append(
+        "Simulation at 1 kHz control, Dahl friction in the plant and the Dahl observer "
+        "(median of interleaved repeats)"
+    )
+    lines.append(
+        f"{'arm':8s} {'sim [s]':>8s} {'wall [s]':>9s} {'x real time':>12s} {'cpu [s]':>8s} "
+        f"{'x real time (cpu)':>18s} {'max |tip - Radau| [m]':>22s}"
     )
     for s in result["simulation"]:
         lines.append(
             f"{s['arm']:8s} {s['duration_s']:8.2f} {s['wall_s']:9.3f} "
-            f"{s['real_time_factor']:12.1f} {s['max_tip_deviation_m']:22.2e}"
+            f"{s['real_time_factor']:12.1f} {s['cpu_s']:8.3f} {s['cpu_real_time_factor']:18.1f} "
+            f"{s['max_tip_deviation_m']:22.2e}"
         )
     lines.append("")
     lines.append(
@@ -317,19 +506,24 @@ def format_report(result: dict[str, Any]) -> str:
     m = result["machine"]
     lines.append("")
     lines.append(
-        f"machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
-        f"pinocchio {m['pinocchio']}, numba {m['numba']}"
+        f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_1min']}; "
+        f"{m['date']}; Python {m['python']}, numpy {m['numpy']}, pinocchio {m['pinocchio']}, "
+        f"numba {m['numba']}"
     )
+    if result.get("interrupted"):
+        lines.append("interrupted: the tables above hold the units that finished")
     return "\n".join(lines)
 
 
 def plot_scaling(result: dict[str, Any], path: str | Path) -> Path:
-    """Control and plant step time against the number of joints."""
+    """Control and plant step time against the number of joints (written atomically)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    from ._files import atomic_path
 
     rows = result["scaling"]
     arms = [r for r in rows if r["step_us"] is not None]
@@ -354,21 +548,36 @@ def plot_scaling(result: dict[str, Any], path: str | Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    with atomic_path(path, what="figure") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
-    return out
+    return Path(path)
+
+
+def _stderr(line: str) -> None:
+    print(f"bench: {line}", file=sys.stderr, flush=True)
 
 
 def main(
     *, json_path: str | Path | None = None, quick: bool = False, plot: str | Path | None = None
-) -> dict[str, Any]:
-    """Run, print the tables, optionally write JSON and the scaling plot."""
-    result = run(quick=quick)
+) -> int:
+    """Run, print the tables, optionally write JSON and the scaling plot (atomically).
+
+    Returns the exit code: 0, or 130 when interrupted (what finished is still printed and
+    written).
+
+    Raises:
+        OutputPathError: ``json_path`` or ``plot`` cannot be written (checked before the
+            run starts).
+    """
+    if json_path is not None:
+        check_output_path(json_path, what="benchmark results")
+    if plot is not None:
+        check_output_path(plot, what="figure")
+    result = run(quick=quick, progress=_stderr)
     print(format_report(result))
     if json_path is not None:
-        Path(json_path).write_text(json.dumps(result, indent=2))
-    if plot is not None:
+        write_text(json_path, json.dumps(result, indent=2), what="benchmark results")
+    if plot is not None and result["scaling"]:
         plot_scaling(result, plot)
-    return result
+    return EXIT_INTERRUPTED if result["interrupted"] else 0
