@@ -236,3 +236,27 @@ def test_an_exactly_singular_start_is_a_singularity_on_both_backends(arm, backen
         traj = exc.trajectory
     assert traj is not None and len(traj) <= 1
     assert traj.status.startswith("singular")
+
+
+@pytest.mark.parametrize("comp", ["dahl", "coulomb"])
+def test_whole_ur5_runs_agree_to_1e_9(ur5, comp):
+    """A pose move of 0.5 s (the compiled step and plant against NumPy, every sample)."""
+    from .ur5_setup import ur5_case
+
+    runs = []
+    for backend in ("numba", "numpy"):
+        ctrl, friction, q0, goal = ur5_case(ur5)
+        law = ctrl.compensation if comp == "dahl" else COMPENSATIONS[comp](friction)
+        ctrl = opfric.ResolvedAccelerationController(
+            ctrl.task, kp=ctrl.kp, kv=ctrl.kv, compensation=law, backend=backend
+        )
+        ctrl.set_target(ctrl.task.output(goal), q_guess=goal)
+        assert ctrl.backend == backend
+        runs.append(
+            opfric.simulate(ur5, ctrl, friction=friction, q0=q0, duration=0.5, backend=backend)
+        )
+    fast, slow = runs
+    for name in ("q", "v", "y", "z", "z_hat"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau, slow.tau, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(fast.saturated, slow.saturated)
