@@ -64,6 +64,8 @@ from ..friction.lugre import LuGreFriction
 from ..robot import Robot
 from .compensation import ObserverGains
 from .controller import ResolvedAccelerationController
+from .margins import DiscreteMargins as DiscreteMargins  # its former home
+from .margins import discrete_margins as discrete_margins  # its former home
 from .margins import margins_at
 
 __all__ = [
