@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -228,12 +230,13 @@ def test_an_exactly_singular_start_is_a_singularity_on_both_backends(arm, backen
     )  # fmt: skip
     q_goal = robot.random_configuration(np.random.default_rng(5), margin=0.3)
     ctrl.set_target(task.output(q_goal), q_guess=q_goal)
-    with pytest.raises(opfric.exceptions.SimulationSingularityError, match="kinematic singul"):
-        opfric.simulate(robot, ctrl, friction=friction, q0=robot.neutral(), duration=0.01)
-    try:
-        opfric.simulate(robot, ctrl, friction=friction, q0=robot.neutral(), duration=0.01)
-    except opfric.exceptions.SimulationSingularityError as exc:
-        traj = exc.trajectory
+    with warnings.catch_warnings():  # the one sample NumPy's LU solves saturates
+        warnings.simplefilter("ignore", opfric.exceptions.SaturationWarning)
+        with pytest.raises(
+            opfric.exceptions.SimulationSingularityError, match="kinematic singularity"
+        ) as info:
+            opfric.simulate(robot, ctrl, friction=friction, q0=robot.neutral(), duration=0.01)
+    traj = info.value.trajectory
     assert traj is not None and len(traj) <= 1
     assert traj.status.startswith("singular")
 

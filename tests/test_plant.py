@@ -45,9 +45,10 @@ def test_simulated_runs_flag_exactly_the_clipped_samples_on_both_sides(pelican):
     for backend in BACKENDS:
         ctrl, q0 = controller(pelican, observer(plant()))
         ctrl.kp = [4000.0, 4000.0]
-        traj = opfric.simulate(
-            pelican, ctrl, friction=plant(), q0=q0, duration=0.3, backend=backend
-        )
+        with pytest.warns(opfric.exceptions.SaturationWarning, match="clipped"):
+            traj = opfric.simulate(
+                pelican, ctrl, friction=plant(), q0=q0, duration=0.3, backend=backend
+            )
         limit = pelican.effort_limit
         at_limit = np.isclose(np.abs(traj.tau), limit, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(traj.saturated, at_limit)
@@ -96,11 +97,11 @@ def test_radau_budget_is_a_keyword_and_smooth_periods_stay_within_it(pelican):
         ({"friction": None}, WrongTypeError, "friction must be a FrictionModel"),
         ({"friction": "dahl"}, WrongTypeError, "friction must be a FrictionModel"),
         ({"friction": opfric.ViscousFriction([0.1, 0.2, 0.3])}, ShapeError, "for 2 joints"),
-        ({"substeps": 0}, GainError, "substeps must be a positive integer; got 0"),
-        ({"substeps": 1.5}, GainError, "substeps must be a positive integer"),
-        ({"substeps": float("nan")}, GainError, "substeps must be a positive integer"),
-        ({"substeps": True}, GainError, "substeps must be a positive integer"),
-        ({"substeps": "2"}, GainError, "substeps must be a positive integer"),
+        ({"substeps": 0}, GainError, "substeps must be a whole number from 1 to 1000; got 0"),
+        ({"substeps": 1.5}, GainError, "substeps must be a whole number"),
+        ({"substeps": float("nan")}, GainError, "substeps must be a whole number"),
+        ({"substeps": True}, GainError, "substeps must be a whole number"),
+        ({"substeps": "2"}, GainError, "substeps must be a whole number"),
         ({"integrator": "rk4"}, ChoiceError, "'radau', 'splitting'"),
         ({"backend": "cuda"}, ChoiceError, "'auto', 'numba', 'numpy'"),
         ({"max_evaluations": -3}, GainError, "max_evaluations must be a positive integer"),

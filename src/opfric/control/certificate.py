@@ -64,8 +64,12 @@ from ..friction.lugre import LuGreFriction
 from ..robot import Robot
 from .compensation import ObserverGains
 from .controller import ResolvedAccelerationController
-from .margins import DiscreteMargins as DiscreteMargins  # its former home
-from .margins import discrete_margins as discrete_margins  # its former home
+
+# the margins' former home: these names still import from here
+from .margins import OBSERVER_GAIN_LIMIT as OBSERVER_GAIN_LIMIT
+from .margins import PRESLIDING_MODE_LIMIT as PRESLIDING_MODE_LIMIT
+from .margins import DiscreteMargins as DiscreteMargins
+from .margins import discrete_margins as discrete_margins
 from .margins import margins_at
 
 __all__ = [
