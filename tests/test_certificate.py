@@ -194,3 +194,26 @@ def test_certificate_refuses_bad_gains(pelican, kwargs, error, message):
         opfric.certificate(ctrl, q0, friction=plant(), **kwargs)
     with pytest.raises(opfric.exceptions.WrongTypeError, match="friction must be a Dahl"):
         opfric.certificate(ctrl, q0, friction=opfric.ViscousFriction([0.5, 0.1]), k0=[1, 1])
+
+
+def test_observer_gains_come_from_one_place_only(pelican):
+    ctrl, q0 = controller(pelican, observer(plant()))
+    with pytest.raises(InvalidInputError, match="friction= and k0= are for a controller without"):
+        opfric.certificate(ctrl, q0, k0=[1e-3, 1e-3])
+
+
+def test_discrete_margins_check_their_arguments(pelican):
+    from opfric.control import discrete_margins
+
+    with pytest.raises(opfric.exceptions.WrongTypeError, match="controller must be a controller"):
+        discrete_margins(None, [0.5, 1.0])
+    ctrl, _ = controller(pelican, opfric.NoCompensation())
+    with pytest.raises(opfric.exceptions.ShapeError, match="q has shape"):
+        discrete_margins(ctrl, [0.5])  # refused even though there is no observer to check
+    assert discrete_margins(ctrl, [0.5, 1.0]) is None
+
+
+def test_no_certificate_at_a_singular_configuration(pelican):
+    ctrl, _ = controller(pelican, observer(plant()))
+    with pytest.raises(opfric.exceptions.KinematicSingularityError, match="kinematic"):
+        opfric.certificate(ctrl, pelican.neutral())  # the arm stretched out: J singular

@@ -168,6 +168,11 @@ def _gains(
     """Sigma0 and K0: the controller's observer's, else those given."""
     known = controller.compensation.observer_gains()
     if known is not None:
+        if friction is not None or k0 is not None:
+            raise InvalidInputError(
+                f"friction= and k0= are for a controller without an observer; "
+                f"{controller.compensation!r} gives Sigma0 and K0 itself (leave them out)"
+            )
         return known
     if friction is None or k0 is None:
         raise InvalidInputError(
@@ -218,16 +223,19 @@ def certificate(
 
     Sigma0 and K0 come from the controller's observer
     (:meth:`~opfric.control.Compensation.observer_gains`); for a static compensation,
-    pass the plant's ``friction`` and the ``k0`` an observer would use. The Lyapunov part
-    (14) is that of the resolved-acceleration law (7). Read :attr:`Certificate.holds` and
-    :attr:`Certificate.reason`: the module docstring says what they mean.
+    pass the plant's ``friction`` and the ``k0`` an observer would use (and only then).
+    The Lyapunov part (14) is that of the resolved-acceleration law (7). Read
+    :attr:`Certificate.holds` and :attr:`Certificate.reason`: the module docstring says
+    what they mean.
 
     Raises:
-        InvalidInputError: no Sigma0/K0 to certify with, or not a resolved-acceleration
-            controller.
+        InvalidInputError: no Sigma0/K0 to certify with, or both an observer and
+            ``friction``/``k0``, or not a resolved-acceleration controller.
         WrongTypeError: ``friction`` has no ``sigma0`` (not Dahl or LuGre).
         GainError: ``k0`` or ``alpha`` is not positive.
         ShapeError, NonFiniteError: ``q`` or ``k0`` has the wrong shape or is not finite.
+        SingularityError: ``q`` is a singular configuration of the task (as the task's
+            ``max_condition`` says), where the law (7) is not defined.
     """
     if not isinstance(controller, ResolvedAccelerationController):
         raise InvalidInputError(
@@ -238,8 +246,8 @@ def certificate(
     sigma0 = gains.sigma0
     robot, task = controller.robot, controller.task
     qq = robot.check_q(q)
+    J = task.check(qq).jacobian  # the law (7) inverts J: a singular q has no certificate
     M = robot.mass_matrix(qq)
-    J = task.jacobian(qq)
     m_inv = np.linalg.inv(M)  # (n, n), small and once: not in the control loop
     s = np.diag(sigma0)
     lam_s = float(np.linalg.eigvalsh(s @ m_inv @ s).min())

@@ -19,13 +19,13 @@ warn with :class:`MarginWarning`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
-from ..exceptions import OpfricWarning
+from ..exceptions import OpfricWarning, WrongTypeError
 from ..robot import Robot
 from .compensation import Compensation, ObserverGains
 
@@ -64,6 +64,7 @@ class DiscreteMargins:
     warnings: list[str]
 
 
+@runtime_checkable
 class SampledLaw(Protocol):
     """What the margins read of a controller."""
 
@@ -109,11 +110,19 @@ def discrete_margins(controller: SampledLaw, q: ArrayLike) -> DiscreteMargins | 
     compensation has no observer: see :meth:`Compensation.observer_gains`).
 
     Raises:
+        WrongTypeError: ``controller`` is not a controller.
         ShapeError, NonFiniteError: ``q`` is not a configuration of the arm.
     """
+    if not isinstance(controller, SampledLaw):
+        raise WrongTypeError(
+            "controller",
+            controller,
+            "controller (ResolvedAccelerationController or TransposeJacobianController)",
+        )
+    robot = controller.robot
+    qq = robot.check_q(q)
     gains = controller.compensation.observer_gains()
     if gains is None:
         return None
-    robot = controller.robot
-    m_inv_diag = np.diag(np.linalg.inv(robot.mass_matrix(robot.check_q(q))))
+    m_inv_diag = np.diag(np.linalg.inv(robot.mass_matrix(qq)))
     return margins_at(robot, m_inv_diag, gains, controller.dt)
