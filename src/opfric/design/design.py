@@ -45,8 +45,9 @@ def _fmt(values: FloatArray, spec: str = ".4g") -> str:
 
 
 def certificate_holds(cert: Certificate) -> bool:
-    """Whether some alpha meets both bounds of the certificate: ``alpha_min < alpha_max``."""
-    return bool(cert.alpha_min < cert.alpha_max)
+    """Whether the certificate holds (:attr:`~opfric.control.Certificate.holds`: an alpha
+    meets both bounds and the discrete margins are within their limits)."""
+    return cert.holds
 
 
 @dataclass(frozen=True)

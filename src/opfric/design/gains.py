@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import FloatArray
-from ..control.certificate import OBSERVER_GAIN_LIMIT, PRESLIDING_MODE_LIMIT
+from ..control.margins import OBSERVER_GAIN_LIMIT, PRESLIDING_MODE_LIMIT
 from ..exceptions import DesignError, WrongTypeError
 from ..friction import DahlFriction, FrictionModel, LuGreFriction
 from ..tasks import PoseTask, Task
