@@ -19,6 +19,21 @@ def _choices(values: Iterable[str], *, limit: int = 200) -> str:
     return shown
 
 
+def _show(value: Any, *, limit: int = 200) -> str:
+    """``repr(value)``, shortened: a message stays readable whatever the user passed."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return f"an integer of {len(str(abs(value)))} digits"
+    if isinstance(value, str | bytes) and len(value) > limit // 2:
+        return f"{value[: limit // 4]!r}... ({len(value)} characters)"
+    try:
+        text = repr(value)
+    except Exception:  # a broken __repr__ of a user's object
+        text = f"<{type(value).__name__} object>"
+    if len(text) > limit:
+        text = f"{text[: limit - 40]}... ({len(text)} characters)"
+    return text
+
+
 class OpfricError(Exception):
     """Base class of every error raised by opfric."""
 
@@ -33,11 +48,14 @@ class InvalidInputError(OpfricError, ValueError):
 class ShapeError(InvalidInputError):
     """An array has the wrong shape."""
 
-    def __init__(self, name: str, shape: tuple[int, ...], expected: str) -> None:
+    def __init__(
+        self, name: str, shape: tuple[int, ...], expected: str, *, got: str | None = None
+    ) -> None:
         self.name = name
         self.shape = shape
         self.expected = expected
-        super().__init__(f"{name} has shape {shape}; expected {expected}")
+        found = got if got is not None else f"shape {shape}"
+        super().__init__(f"{name} has {found}; expected {expected}")
 
 
 class NonFiniteError(InvalidInputError):
@@ -46,7 +64,7 @@ class NonFiniteError(InvalidInputError):
     def __init__(self, name: str, value: Any) -> None:
         self.name = name
         self.value = value
-        super().__init__(f"{name} must be finite; got {value!r}")
+        super().__init__(f"{name} must be finite; got {_show(value)}")
 
 
 class GainError(InvalidInputError):
@@ -56,7 +74,7 @@ class GainError(InvalidInputError):
         self.name = name
         self.value = value
         self.requirement = requirement
-        super().__init__(f"{name} must be {requirement}; got {value!r}")
+        super().__init__(f"{name} must be {requirement}; got {_show(value)}")
 
 
 class WrongTypeError(InvalidInputError, TypeError):
@@ -66,7 +84,10 @@ class WrongTypeError(InvalidInputError, TypeError):
         self.name = name
         self.value = value
         self.expected = expected
-        super().__init__(f"{name} must be a {expected}; got {type(value).__name__} {value!r}")
+        article = "" if expected.startswith(("a ", "an ")) else "a "
+        super().__init__(
+            f"{name} must be {article}{expected}; got {type(value).__name__} {_show(value)}"
+        )
 
 
 class ChoiceError(InvalidInputError):
@@ -76,25 +97,53 @@ class ChoiceError(InvalidInputError):
         self.name = name
         self.value = value
         self.choices = sorted(set(choices))
-        super().__init__(f"unknown {name} {value!r}; valid choices: {_choices(self.choices)}")
+        super().__init__(f"unknown {name} {_show(value)}; valid choices: {_choices(self.choices)}")
 
 
 # --- robots and frames ------------------------------------------------------------------
 
 
 class RobotNotFoundError(OpfricError, LookupError):
-    """A robot name is neither bundled, nor in example-robot-data, nor a file."""
+    """A robot name is neither bundled, nor in example-robot-data, nor a file.
+
+    Attributes:
+        name: the name given.
+        bundled: the bundled robots.
+        example_robot_data: every name example-robot-data knows.
+        arms: the fixed-base arms among them (listed first: what opfric controls).
+        suggestions: the known names closest to ``name``.
+    """
 
     def __init__(
-        self, name: str, bundled: Iterable[str], example_robot_data: Iterable[str]
+        self,
+        name: str,
+        bundled: Iterable[str],
+        example_robot_data: Iterable[str],
+        *,
+        arms: Iterable[str] | None = None,
+        suggestions: Iterable[str] = (),
     ) -> None:
         self.name = name
         self.bundled = sorted(bundled)
         self.example_robot_data = sorted(example_robot_data)
+        self.arms = sorted(arms) if arms is not None else list(self.example_robot_data)
+        self.suggestions = list(suggestions)
+        others = sorted(set(self.example_robot_data) - set(self.arms))
+        hint = f" Did you mean {' or '.join(map(repr, self.suggestions))}?" if suggestions else ""
+        if not self.example_robot_data:
+            erd = "example-robot-data robots: (not installed)."
+        elif arms is None:
+            erd = f"example-robot-data robots: {_choices(self.example_robot_data)}."
+        else:
+            erd = f"Arms in example-robot-data: {_choices(self.arms)}."
+            if others:
+                erd += (
+                    " Other example-robot-data robots (humanoids, legged, aerial, hands, mobile "
+                    f"bases: not fixed-base arms): {_choices(others)}."
+                )
         super().__init__(
-            f"unknown robot {name!r}: not a file and not a known name. "
-            f"Bundled robots: {_choices(self.bundled)}. "
-            f"example-robot-data robots: {_choices(self.example_robot_data) or '(not installed)'}."
+            f"unknown robot {_show(name)}: not a file and not a known name.{hint} "
+            f"Bundled robots: {_choices(self.bundled)}. {erd}"
         )
 
 
@@ -104,7 +153,7 @@ class URDFError(OpfricError):
     def __init__(self, path: str, reason: str) -> None:
         self.path = path
         self.reason = reason
-        super().__init__(f"cannot load robot description {path!r}: {reason}")
+        super().__init__(f"cannot load robot description {_show(path)}: {reason}")
 
 
 class FrameNotFoundError(OpfricError, LookupError):
@@ -113,7 +162,7 @@ class FrameNotFoundError(OpfricError, LookupError):
     def __init__(self, frame: str, frames: Iterable[str]) -> None:
         self.frame = frame
         self.frames = list(frames)
-        super().__init__(f"frame {frame!r} not in the model; frames: {_choices(self.frames)}")
+        super().__init__(f"frame {_show(frame)} not in the model; frames: {_choices(self.frames)}")
 
 
 class JointNotFoundError(OpfricError, LookupError):
@@ -122,7 +171,7 @@ class JointNotFoundError(OpfricError, LookupError):
     def __init__(self, joint: str, joints: Iterable[str]) -> None:
         self.joint = joint
         self.joints = list(joints)
-        super().__init__(f"joint {joint!r} not in the model; joints: {_choices(self.joints)}")
+        super().__init__(f"joint {_show(joint)} not in the model; joints: {_choices(self.joints)}")
 
 
 class UnsupportedJointError(OpfricError):
@@ -138,15 +187,31 @@ class UnsupportedJointError(OpfricError):
 
 
 class RedundantRobotError(OpfricError):
-    """The task dimension differs from the number of joint velocities."""
+    """The task dimension differs from the number of joint velocities.
 
-    def __init__(self, task_dim: int, nv: int, task: str) -> None:
+    With more joints than the task has dimensions the arm is redundant (lock joints);
+    with fewer, the task asks for more than the arm can do (``advice`` says which task
+    of the right size to take instead).
+    """
+
+    def __init__(self, task_dim: int, nv: int, task: str, *, advice: str | None = None) -> None:
         self.task_dim = task_dim
         self.nv = nv
+        if task_dim > nv:
+            what = (
+                f"the arm has too few joints for it: {nv} joint velocities move the tip in "
+                f"{nv} directions at most, not {task_dim}; "
+                + (advice or f"choose a task of dimension {nv}")
+            )
+        else:
+            what = (
+                "only non-redundant arms (task dimension == nv) are supported: "
+                + (advice or "choose another task")
+                + f", or lock {nv - task_dim} joint{'s' if nv - task_dim > 1 else ''} with "
+                "load_robot(..., locked_joints=[...])"
+            )
         super().__init__(
-            f"{task} has dimension {task_dim} but the robot has nv = {nv} joint velocities; "
-            "only non-redundant arms (task dimension == nv) are supported: choose another "
-            "task, or lock joints with load_robot(..., locked_joints=[...])"
+            f"{task} has dimension {task_dim} but the robot has nv = {nv} joint velocities; " + what
         )
 
 
@@ -212,14 +277,24 @@ class RepresentationSingularityError(SingularityError):
 class InverseKinematicsError(OpfricError):
     """Inverse kinematics did not converge: the target may be unreachable."""
 
-    def __init__(self, target: Any, residual: float, iterations: int, q_last: Any) -> None:
+    def __init__(
+        self,
+        target: Any,
+        residual: float,
+        iterations: int,
+        q_last: Any,
+        *,
+        hint: str | None = None,
+    ) -> None:
         self.target = target
         self.residual = residual
         self.iterations = iterations
         self.q_last = q_last
+        self.hint = hint
+        why = hint or "target unreachable, or start from another q_guess"
         super().__init__(
-            f"inverse kinematics did not reach y = {target!r}: residual {residual:.3g} after "
-            f"{iterations} iterations (target unreachable, or start from another q_guess)"
+            f"inverse kinematics did not reach y = {_show(target)}: residual {residual:.3g} "
+            f"after {iterations} iterations ({why})"
         )
 
 
