@@ -14,7 +14,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from opfric.exceptions import GainError, NonFiniteError, OpfricError, ShapeError
+from opfric.exceptions import (
+    GainError,
+    NonFiniteError,
+    OpfricError,
+    ShapeError,
+    WrongTypeError,
+)
 from opfric.friction import (
     DahlFriction,
     FrictionModel,
@@ -503,8 +509,16 @@ BAD_CASES = [
     ("dahl", "sigma0", -1.0, GainError, "sigma0 must be positive; got [-1.0, -1.0]"),
     ("dahl", "fc", [np.inf, 1.0], NonFiniteError, "fc must be finite; got [inf, 1.0]"),
     ("dahl", "fv", [0.1], ShapeError, "fv has shape (1,); expected a scalar or (2,)"),
-    ("dahl", "fv", "slow", ShapeError, "fv has shape ()"),
+    ("dahl", "fv", "slow", WrongTypeError, "fv must be a number or a 1-D vector of numbers"),
     ("dahl", "fv", [], ShapeError, "fv has shape (0,)"),
+    ("dahl", "fv", [[1.0], [1.0, 2.0]], ShapeError, "fv has a ragged nesting"),
+    ("dahl", "fc", [1.0 + 2.0j, 1.0], WrongTypeError, "got list [(1+2j), 1.0]"),
+    ("dahl", "fc", True, WrongTypeError, "got bool True"),
+    ("dahl", "fc", ["1", "2"], WrongTypeError, "got list ['1', '2']"),
+    ("dahl", "fc", [10**400, 1.0], NonFiniteError, "fc must be finite"),
+    ("dahl", "sigma0", 1e300, GainError, "sigma0 must be at most 1e+12"),
+    ("dahl", "fc", 1e-300, GainError, "fc must be at least 1e-12"),
+    ("viscous", "fv", 1e13, GainError, "fv must be at most 1e+12"),
     ("lugre", "sigma1", -1.0, GainError, "sigma1 must be non-negative; got [-1.0, -1.0]"),
     ("lugre", "vs", 0.0, GainError, "vs must be positive; got [0.0, 0.0]"),
     ("lugre", "fs", [1.0, 0.8], GainError, "fs must be greater than or equal to fc = [1.5, 0.5]"),
@@ -530,7 +544,10 @@ def test_bad_parameters_raise_named_errors(
 
 
 def test_bad_n_joints() -> None:
-    with pytest.raises(GainError, match="n_joints must be a positive integer; got 0"):
+    with pytest.raises(GainError, match=r"n_joints must be an integer in \[1, 10000\]; got 0"):
         DahlFriction(1.0, 1.0, 1.0, n_joints=0)
+    for bad in (2.5, True, "2", 10**30):
+        with pytest.raises(GainError, match="n_joints must be an integer"):
+            DahlFriction(1.0, 1.0, 1.0, n_joints=bad)
     with pytest.raises(ShapeError, match=r"fc has shape \(2,\); expected a scalar or \(3,\)"):
         DahlFriction(1.0, [1.0, 2.0], 1.0, n_joints=3)

@@ -20,10 +20,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._kernel_spec import SERIES_LIMIT, FrictionSpec
-from .._validation import FloatArray, positive_per_joint
+from .._validation import FloatArray, integer, positive_per_joint, real_array
 from ..exceptions import GainError, ShapeError
 
-__all__ = ["EMPTY_STATE", "FrictionModel", "joint_parameters", "relax"]
+__all__ = [
+    "EMPTY_STATE",
+    "MAX_JOINTS",
+    "PARAMETER_MAX",
+    "PARAMETER_MIN",
+    "FrictionModel",
+    "joint_parameters",
+    "relax",
+]
 
 # Static models have no state: every one of them shares this read-only empty array.
 EMPTY_STATE: FloatArray = np.zeros(0)
@@ -61,6 +69,15 @@ def relax(z: FloatArray, a: FloatArray, b: FloatArray, h: float) -> FloatArray:
     return result
 
 
+#: every friction parameter is at most this, in its SI unit ([N m], [N m/rad], [rad/s], ...)
+PARAMETER_MAX = 1e12
+#: a parameter that must be > 0 is at least this: with PARAMETER_MAX, every ratio the
+#: models form (sigma0 / fc, fc / sigma0, 1 / vs^2) stays within 1e+-24, far from overflow
+PARAMETER_MIN = 1e-12
+#: the most joints a friction model describes
+MAX_JOINTS = 10_000
+
+
 def joint_parameters(
     values: Mapping[str, ArrayLike],
     *,
@@ -69,35 +86,36 @@ def joint_parameters(
 ) -> tuple[int, dict[str, FloatArray]]:
     """Validate per-joint parameters and broadcast them to a common number of joints.
 
-    Each value is a scalar or a 1-D vector. The vectors must all have the same length
-    ``n``, which is the number of joints (``n_joints`` if given, else 1 if every value is
-    a scalar); scalars are broadcast to it. Each value must be finite and positive, or
-    non-negative if its name is in ``allow_zero``. The returned arrays are read-only.
+    Each value is a scalar or a 1-D vector of real numbers. The vectors must all have the
+    same length ``n``, which is the number of joints (``n_joints`` if given, else 1 if
+    every value is a scalar); scalars are broadcast to it. Each value must be finite, at
+    most :data:`PARAMETER_MAX`, and at least :data:`PARAMETER_MIN`, or zero if its name is
+    in ``allow_zero`` (where any value in ``[0, PARAMETER_MAX]`` is accepted). The returned
+    arrays are read-only.
 
     Args:
         values: Parameter name -> value, in the order the errors should check them.
         allow_zero: Names of the parameters that may be zero.
-        n_joints: The number of joints, if known; otherwise taken from the vectors.
+        n_joints: The number of joints (1 to :data:`MAX_JOINTS`), if known; otherwise
+            taken from the vectors.
 
     Returns:
         ``(n, arrays)``: the number of joints and each parameter as a ``(n,)`` array.
 
     Raises:
+        WrongTypeError: A value is not real numbers (a string, ``None``, a boolean, ...).
         ShapeError: A value is not a number or a vector, or its length is not ``n``.
         NonFiniteError: A value holds NaN or infinity.
-        GainError: A value is negative, or zero where zero is not allowed.
+        GainError: A value is negative, zero where zero is not allowed, or outside
+            ``[PARAMETER_MIN, PARAMETER_MAX]``; ``n_joints`` is not an integer >= 1.
     """
-    if n_joints is not None and (
-        isinstance(n_joints, bool) or not isinstance(n_joints, int | np.integer) or n_joints < 1
-    ):
-        raise GainError("n_joints", n_joints, "a positive integer")
-    size = None if n_joints is None else int(n_joints)
+    size = (
+        None if n_joints is None else integer("n_joints", n_joints, minimum=1, maximum=MAX_JOINTS)
+    )
     size_from = "n_joints"
+    arrays_in: dict[str, FloatArray] = {}
     for name, value in values.items():
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ShapeError(name, (), "a number or a 1-D vector of numbers") from None
+        arr = real_array(name, value, "a number or a 1-D vector of numbers")
         if arr.ndim > 1 or arr.shape == (0,):
             raise ShapeError(name, arr.shape, "a scalar or a non-empty 1-D vector")
         if arr.ndim == 1:
@@ -105,12 +123,19 @@ def joint_parameters(
                 size, size_from = arr.shape[0], name
             elif arr.shape[0] != size:
                 raise ShapeError(name, arr.shape, f"a scalar or ({size},) as {size_from}")
+        arrays_in[name] = arr
     n = 1 if size is None else size
+    if n > MAX_JOINTS:
+        raise ShapeError(size_from, (n,), f"at most {MAX_JOINTS} joints")
     arrays: dict[str, FloatArray] = {}
-    for name, value in values.items():
-        arr = positive_per_joint(name, value, n, allow_zero=name in allow_zero)
-        arr.setflags(write=False)
-        arrays[name] = arr
+    for name, arr in arrays_in.items():
+        checked = positive_per_joint(name, arr, n, allow_zero=name in allow_zero)
+        if np.any(checked > PARAMETER_MAX):
+            raise GainError(name, checked.tolist(), f"at most {PARAMETER_MAX:g} (in its SI unit)")
+        if name not in allow_zero and np.any(checked < PARAMETER_MIN):
+            raise GainError(name, checked.tolist(), f"at least {PARAMETER_MIN:g} (in its SI unit)")
+        checked.setflags(write=False)
+        arrays[name] = checked
     return n, arrays
 
 

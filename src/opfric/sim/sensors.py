@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray, positive_scalar
+from .._validation import FloatArray, integer, positive_scalar
 from ..exceptions import ChoiceError, GainError
 from ..robot import Robot
 
@@ -66,7 +66,12 @@ class EncoderSensor(Sensor):
         velocity: ``"backward"`` or ``"filtered"``.
         cutoff_hz: cut-off of the ``"filtered"`` estimate [Hz].
         noise_counts: standard deviation of the angle noise [counts] before rounding.
-        seed: seed of the noise generator.
+        seed: seed of the noise generator: an integer >= 0, or ``None`` for a fresh one.
+
+    Raises:
+        GainError: a number out of its range (``counts_per_rev < 1``, ``cutoff_hz <= 0``,
+            ``noise_counts < 0``, a negative or non-integer ``seed``).
+        ChoiceError: an unknown ``velocity`` estimate.
     """
 
     def __init__(
@@ -79,14 +84,14 @@ class EncoderSensor(Sensor):
         seed: int | None = 0,
     ) -> None:
         self.counts_per_rev = positive_scalar("counts_per_rev", counts_per_rev)
-        if velocity not in VELOCITY_ESTIMATES:
+        if self.counts_per_rev < 1:
+            raise GainError("counts_per_rev", counts_per_rev, "at least 1 count per revolution")
+        if not isinstance(velocity, str) or velocity not in VELOCITY_ESTIMATES:
             raise ChoiceError("velocity estimate", velocity, VELOCITY_ESTIMATES)
         self.velocity = velocity
         self.cutoff_hz = positive_scalar("cutoff_hz", cutoff_hz)
-        if not np.isfinite(noise_counts) or noise_counts < 0:
-            raise GainError("noise_counts", noise_counts, "a non-negative number")
-        self.noise_counts = float(noise_counts)
-        self.seed = seed
+        self.noise_counts = positive_scalar("noise_counts", noise_counts, allow_zero=True)
+        self.seed = None if seed is None else integer("seed", seed, minimum=0)
         self.resolution = 2.0 * np.pi / self.counts_per_rev  # [rad per count]
 
     def reset(self, robot: Robot, q: FloatArray, v: FloatArray, dt: float) -> None:
