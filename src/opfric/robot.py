@@ -8,28 +8,40 @@ the returned :class:`DynamicsTerms` instead of running their own Pinocchio passe
 
 from __future__ import annotations
 
+import difflib
+import math
+import os
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray, as_vector
+from ._chains import default_tip, is_serial_arm
+from ._urdf import MAX_JOINTS, check_model, check_urdf
+from ._validation import FloatArray, as_vector, integer, positive_scalar, real_array
 from .exceptions import (
     FrameNotFoundError,
+    InvalidInputError,
     JointNotFoundError,
     NonFiniteError,
     RobotNotFoundError,
     ShapeError,
     UnsupportedJointError,
     URDFError,
+    WrongTypeError,
 )
+
+if TYPE_CHECKING:
+    from .friction import ViscousCoulombFriction
+
+__all__ = ["MAX_JOINTS", "DynamicsTerms", "FrameTerms", "Robot", "load_robot"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # the hot path's Pinocchio functions, looked up once
@@ -102,11 +114,39 @@ def example_robot_data_names() -> list[str]:
     return sorted(ROBOTS)
 
 
+@cache
+def example_robot_data_arms() -> tuple[str, ...]:
+    """The fixed-base arms among :func:`example_robot_data_names` (``_chains.is_serial_arm``
+    on each description; read once, about 0.2 s)."""
+    arms = []
+    for name in example_robot_data_names():
+        try:
+            urdf, _ = _example_robot_data_urdf(name)
+            if is_serial_arm(pin.buildModelFromUrdf(str(urdf))):
+                arms.append(name)
+        except Exception:  # an entry that does not load is not an arm
+            continue
+    return tuple(arms)
+
+
+def _not_found(name: str) -> RobotNotFoundError:
+    """The error for an unknown name: the closest known names, arms listed apart."""
+    bundled, erd = bundled_robot_names(), example_robot_data_names()
+    known = bundled + erd
+    same_case = [k for k in known if k.lower() == name.lower()]
+    close = difflib.get_close_matches(name.lower(), known, n=3, cutoff=0.6)
+    suggestions = list(dict.fromkeys(same_case + close))
+    return RobotNotFoundError(
+        name, bundled, erd, arms=example_robot_data_arms() if erd else None,
+        suggestions=suggestions,
+    )  # fmt: skip
+
+
 def bundled_robot_data(name: str) -> dict[str, Any]:
     """The data file (``robots/NAME/NAME.toml``) of a bundled robot, as a dict."""
     path = bundled_robots_dir() / name / f"{name}.toml"
     if not path.is_file():
-        raise RobotNotFoundError(name, bundled_robot_names(), example_robot_data_names())
+        raise _not_found(name)
     with path.open("rb") as f:
         return tomllib.load(f)
 
@@ -128,12 +168,73 @@ def _default_package_dirs(urdf: Path) -> list[str]:
     return [str(p) for p in list(urdf.resolve().parents)[:6]]
 
 
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        return False
+
+
+def _folders(value: Any) -> list[str]:
+    """``package_dirs`` as a list of folder names (one string or path is one folder)."""
+    if isinstance(value, str | os.PathLike):
+        return [os.fspath(value)]
+    if isinstance(value, bytes) or not isinstance(value, Iterable):
+        raise WrongTypeError("package_dirs", value, "sequence of folder paths")
+    folders = list(value)
+    for item in folders:
+        if not isinstance(item, str | os.PathLike):
+            raise WrongTypeError("package_dirs", value, "sequence of folder paths (str or Path)")
+    return [os.fspath(p) for p in folders]
+
+
+def lock_spec(locked_joints: Any) -> dict[str, float | None]:
+    """``locked_joints`` as ``{name: position or None}``, checked.
+
+    One string is one joint name (``"elbow"``, not five letters); a mapping gives each
+    joint its position [rad or m], ``None`` for the neutral one; ``None`` locks nothing.
+
+    Raises:
+        WrongTypeError: not names, or a name that is not a string.
+        NonFiniteError: a position that is not a finite number.
+    """
+    if locked_joints is None:
+        return {}
+    if isinstance(locked_joints, str):
+        return {locked_joints: None}
+    if isinstance(locked_joints, Mapping):
+        spec: dict[str, float | None] = {}
+        for key, value in locked_joints.items():
+            if not isinstance(key, str):
+                raise WrongTypeError("locked_joints", locked_joints, "mapping of joint names")
+            if value is None:
+                spec[key] = None
+                continue
+            arr = real_array(f"locked_joints[{key!r}]", value, "a number [rad or m]")
+            if arr.ndim != 0:
+                raise ShapeError(f"locked_joints[{key!r}]", arr.shape, "a number [rad or m]")
+            if not math.isfinite(float(arr)):
+                raise NonFiniteError(f"locked_joints[{key!r}]", value)
+            spec[key] = float(arr)
+        return spec
+    if isinstance(locked_joints, bytes) or not isinstance(locked_joints, Iterable):
+        raise WrongTypeError(
+            "locked_joints", locked_joints, "joint name, a list of them, or a name -> position map"
+        )
+    names = list(locked_joints)
+    for item in names:
+        if not isinstance(item, str):
+            raise WrongTypeError("locked_joints", locked_joints, "list of joint names (str)")
+    return dict.fromkeys(names)
+
+
 def load_robot(
-    name_or_path: str | Path,
+    name_or_path: str | os.PathLike[str],
     *,
     tip: str | None = None,
-    locked_joints: Iterable[str] | Mapping[str, float] = (),
-    package_dirs: Sequence[str | Path] = (),
+    locked_joints: Iterable[str] | Mapping[str, float | None] | str = (),
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
+    max_joints: int = MAX_JOINTS,
 ) -> Robot:
     """Load a robot arm.
 
@@ -142,40 +243,55 @@ def load_robot(
             (``"ur5"``, ``"ur10"``, ...; read from the installed package, no network), or the
             path of a URDF file.
         tip: name of the end-effector frame; defaults to the bundled data file's ``tip``,
-            else the model's last frame.
-        locked_joints: joints removed from the model (grippers, ...): names (locked at the
-            neutral position) or a mapping name -> position [rad or m].
+            else the rule of :mod:`opfric._chains`: a frame named like ``tool0``,
+            ``end_effector``, ``eef``, ``tcp``, ``flange``, ``ee`` or ``tip`` on the last
+            joint of the arm's longest serial chain (before any finger or gripper joint),
+            else that joint's last body frame.
+        locked_joints: joints removed from the model (grippers, ...): one name, names
+            (locked at the neutral position) or a mapping name -> position [rad or m]
+            (an angle for a continuous joint), within the joint's limits.
         package_dirs: extra folders against which ``package://`` mesh paths are resolved.
+        max_joints: the most joints accepted: ``<joint>`` elements of the file (checked
+            before Pinocchio parses it) and degrees of freedom after locking (before its
+            data is built; that memory grows as nv^3).
 
     Returns:
         The :class:`Robot`.
 
     Raises:
-        RobotNotFoundError: the name is not bundled, not in example-robot-data, not a file.
-        URDFError: the file is missing or malformed.
+        RobotNotFoundError: the name is not bundled, not in example-robot-data, not a file;
+            it lists the closest names, and the arms apart from other robots.
+        URDFError: the file is missing, malformed, too large, or not physical (see
+            :mod:`opfric._urdf`).
         FrameNotFoundError, JointNotFoundError: ``tip`` or a locked joint is not in the model.
+        WrongTypeError: an argument of the wrong type.
     """
-    name = str(name_or_path)
-    dirs = [str(p) for p in package_dirs]
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise WrongTypeError("name_or_path", name_or_path, "robot name or the path of a URDF file")
+    name = os.fspath(name_or_path)
+    if not isinstance(name, str):
+        raise WrongTypeError("name_or_path", name_or_path, "robot name or the path of a URDF file")
+    dirs = _folders(package_dirs)
     data: dict[str, Any] = {}
     if name in bundled_robot_names():
         data = bundled_robot_data(name)
         urdf = bundled_robots_dir() / name / data["robot"]["urdf"]
         dirs += [str(urdf.parent)]
-        tip = tip or data["robot"].get("tip")
-    elif Path(name).suffix.lower() in {".urdf", ".xml"} or Path(name).is_file():
+        tip = tip if tip is not None else data["robot"].get("tip")
+    elif Path(name).suffix.lower() in {".urdf", ".xml"} or _is_file(Path(name)):
         urdf = Path(name)
-        if not urdf.is_file():
+        if not _is_file(urdf):
             raise URDFError(name, "no such file")
         dirs += _default_package_dirs(urdf)
     elif name in example_robot_data_names():
         urdf, erd_dirs = _example_robot_data_urdf(name)
         dirs += erd_dirs
     else:
-        raise RobotNotFoundError(name, bundled_robot_names(), example_robot_data_names())
+        raise _not_found(name)
     return Robot.from_urdf(
-        urdf, tip=tip, locked_joints=locked_joints, package_dirs=dirs, name=name, data=data
-    )
+        urdf, tip=tip, locked_joints=locked_joints, package_dirs=dirs, name=name, data=data,
+        max_joints=max_joints,
+    )  # fmt: skip
 
 
 class Robot:
@@ -183,6 +299,17 @@ class Robot:
 
     Build one with :func:`load_robot`. ``q`` is Pinocchio's configuration vector (``nq``
     entries; a continuous joint takes two, cos and sin) and ``v`` has ``nv`` entries.
+
+    Args:
+        model: the Pinocchio model; it must have joints, physical bodies (masses >= 0,
+            inertias positive semi-definite, everything finite) and ``nv <= max_joints``.
+        tip: the end-effector frame (default: the rule of :func:`load_robot`).
+        name: a name for messages and files.
+        urdf_path: the description the model was built from (for the visual model).
+        package_dirs: folders against which mesh paths are resolved.
+        data: the bundled data file's contents, if any.
+        locked_joints: the joints removed from the description, and their positions.
+        max_joints: the most degrees of freedom accepted (see :func:`load_robot`).
     """
 
     def __init__(
@@ -195,7 +322,13 @@ class Robot:
         package_dirs: Sequence[str] = (),
         data: Mapping[str, Any] | None = None,
         locked_joints: Mapping[str, float | None] | None = None,
+        max_joints: int = MAX_JOINTS,
     ) -> None:
+        if not isinstance(model, pin.Model):
+            raise WrongTypeError("model", model, "pinocchio.Model")
+        if tip is not None and not isinstance(tip, str):
+            raise WrongTypeError("tip", tip, "frame name (str) or None")
+        check_model(model, str(name), max_joints=integer("max_joints", max_joints, minimum=1))
         bad = [
             (model.names[i], model.joints[i].shortname())
             for i in range(1, model.njoints)
@@ -210,8 +343,7 @@ class Robot:
         self.package_dirs = list(package_dirs)
         self.info: dict[str, Any] = dict(data or {})
         self.locked_joints: dict[str, float | None] = dict(locked_joints or {})
-        frames = [f.name for f in model.frames]
-        self.tip: str = tip if tip is not None else frames[-1]
+        self.tip: str = tip if tip is not None else default_tip(model)
         self.tip_id = self.frame_id(self.tip)
         self._continuous = [
             model.joints[i].idx_q for i in range(1, model.njoints) if model.joints[i].nq == 2
@@ -223,26 +355,27 @@ class Robot:
         urdf: str | Path,
         *,
         tip: str | None = None,
-        locked_joints: Iterable[str] | Mapping[str, float] = (),
+        locked_joints: Iterable[str] | Mapping[str, float | None] | str = (),
         package_dirs: Sequence[str] = (),
         name: str | None = None,
         data: Mapping[str, Any] | None = None,
+        max_joints: int = MAX_JOINTS,
     ) -> Robot:
         """Build from a URDF file, removing ``locked_joints`` (see :func:`load_robot`)."""
         path = Path(urdf)
-        if not path.is_file():
+        if not _is_file(path):
             raise URDFError(str(urdf), "no such file")
+        if tip is not None and not isinstance(tip, str):
+            raise WrongTypeError("tip", tip, "frame name (str) or None")
+        locks = lock_spec(locked_joints)
+        limit = integer("max_joints", max_joints, minimum=1)
+        check_urdf(path, max_joints=limit)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError or RuntimeError
             raise URDFError(str(urdf), f"{type(exc).__name__}: {exc}") from None
         if model.njoints <= 1:
             raise URDFError(str(urdf), "the model has no joints")
-        locks: dict[str, float | None] = (
-            dict(locked_joints)
-            if isinstance(locked_joints, Mapping)
-            else dict.fromkeys(locked_joints)
-        )
         if locks:
             model = _lock_joints(model, locks)
         return cls(
@@ -253,6 +386,7 @@ class Robot:
             package_dirs=package_dirs,
             data=data,
             locked_joints=locks,
+            max_joints=limit,
         )
 
     # --- description ----------------------------------------------------------------
@@ -295,11 +429,37 @@ class Robot:
             np.array(self.model.upperPositionLimit, dtype=float),
         )
 
+    @property
+    def urdf_friction(self) -> ViscousCoulombFriction | None:
+        """The joint friction the description gives, or ``None`` if it gives none.
+
+        A URDF's ``<dynamics damping="..." friction="..."/>`` is the viscous coefficient
+        [N m s/rad] and the Coulomb level [N m] of a joint (Pinocchio reads them into
+        ``model.damping`` and ``model.friction``). When every joint has a Coulomb level
+        > 0 this is :class:`~opfric.ViscousCoulombFriction` ``(fv=damping, fc=friction)``;
+        when some joints lack one, ``None`` (the per-joint values stay readable in
+        ``model.damping`` and ``model.friction``).
+        """
+        from .friction import ViscousCoulombFriction
+
+        fc = np.array(self.model.friction, dtype=float)
+        if fc.size == 0 or not np.all(fc > 0):
+            return None
+        return ViscousCoulombFriction(np.array(self.model.damping, dtype=float), fc)
+
     def frame_id(self, frame: str) -> int:
-        """Index of a frame; :class:`FrameNotFoundError` lists the frames if absent."""
-        if not self.model.existFrame(frame):
+        """Index of a frame; :class:`FrameNotFoundError` lists the frames if absent.
+
+        Where a URDF gives a link and a fixed joint the same name, the link's body frame
+        is the one meant.
+        """
+        if not isinstance(frame, str):
+            raise WrongTypeError("frame", frame, "frame name (str)")
+        found = [i for i, f in enumerate(self.model.frames) if f.name == frame]
+        if not found:
             raise FrameNotFoundError(frame, self.frame_names)
-        return int(self.model.getFrameId(frame))
+        bodies = [i for i in found if self.model.frames[i].type == pin.FrameType.BODY]
+        return (bodies or found)[0]
 
     def neutral(self) -> FloatArray:
         """Pinocchio's neutral configuration (all joint angles zero)."""
@@ -310,6 +470,9 @@ class Robot:
 
         Unbounded or continuous joints are drawn in ``[-pi, pi]``.
         """
+        if not isinstance(rng, np.random.Generator):
+            raise WrongTypeError("rng", rng, "numpy.random.Generator (np.random.default_rng(seed))")
+        margin = positive_scalar("margin", margin, allow_zero=True)
         lower, upper = self.position_limits
         angles = np.empty(self.nv)
         for i in range(1, self.model.njoints):
@@ -339,7 +502,7 @@ class Robot:
 
     def check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         """``q`` as a float array of shape (nq,), finite, continuous joints on the circle."""
-        arr = np.asarray(q, dtype=float)
+        arr = real_array(name, q, f"a configuration of ({self.nq},) numbers")
         if arr.shape != (self.nq,):
             hint = f" ({self.nv} angles: use robot.q_from_angles)" if self.nq != self.nv else ""
             raise ShapeError(name, arr.shape, f"({self.nq},) for robot {self.name!r}{hint}")
@@ -439,22 +602,25 @@ class Robot:
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """M(q) of (1) [kg m^2], shape (nv, nv), symmetric positive definite."""
         qq = self.check_q(q)
-        return np.array(pin.crba(self.model, self.data, qq), dtype=float)
+        return _finite("M(q)", np.array(pin.crba(self.model, self.data, qq), dtype=float), qq)
 
     def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """C(q, v) of (1), the Christoffel-symbol choice: dM/dt - 2 C is skew-symmetric."""
         qq, vv = self.check_q(q), self.check_v(v)
-        return np.array(pin.computeCoriolisMatrix(self.model, self.data, qq, vv), dtype=float)
+        C = np.array(pin.computeCoriolisMatrix(self.model, self.data, qq, vv), dtype=float)
+        return _finite("C(q, v)", C, qq, vv)
 
     def gravity(self, q: ArrayLike) -> FloatArray:
         """g(q) of (1) [N m], shape (nv,)."""
         qq = self.check_q(q)
-        return np.array(pin.computeGeneralizedGravity(self.model, self.data, qq), dtype=float)
+        g = np.array(pin.computeGeneralizedGravity(self.model, self.data, qq), dtype=float)
+        return _finite("g(q)", g, qq)
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """C(q, v) v + g(q) [N m], shape (nv,)."""
         qq, vv = self.check_q(q), self.check_v(v)
-        return np.array(pin.nonLinearEffects(self.model, self.data, qq, vv), dtype=float)
+        nle = np.array(pin.nonLinearEffects(self.model, self.data, qq, vv), dtype=float)
+        return _finite("C(q, v) v + g(q)", nle, qq, vv)
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """Joint accelerations of (1) without friction (inputs not checked): ABA."""
@@ -486,11 +652,7 @@ class Robot:
             locked = [
                 full.getJointId(n) for n in full.names[1:] if not self.model.existJointName(n)
             ]
-            q_ref = pin.neutral(full)
-            for jname, value in self.locked_joints.items():
-                j = full.joints[full.getJointId(jname)]
-                if value is not None and j.nq == 1:
-                    q_ref[j.idx_q] = value
+            q_ref = _locked_configuration(full, self.locked_joints)
             _, geoms = pin.buildReducedModel(full, [geom], locked, q_ref)
             geom = geoms[0]
         return geom
@@ -499,19 +661,50 @@ class Robot:
         return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, tip={self.tip!r})"
 
 
-def _lock_joints(model: pin.Model, locks: Mapping[str, float | None]) -> pin.Model:
+def _finite(
+    what: str, result: FloatArray, q: FloatArray, v: FloatArray | None = None
+) -> FloatArray:
+    """``result``, if finite: finite inputs so large that the dynamics overflow are refused."""
+    if not np.all(np.isfinite(result)):
+        size = f"|q| = {np.abs(q).max():.3g}" + (
+            f", |v| = {np.abs(v).max():.3g}" if v is not None else ""
+        )
+        raise InvalidInputError(
+            f"{what} overflows float64 at {size}: far beyond any physical configuration or speed"
+        )
+    return result
+
+
+def _locked_configuration(model: pin.Model, locks: Mapping[str, float | None]) -> FloatArray:
+    """The configuration at which ``locks`` hold their joints (neutral for the others).
+
+    Raises:
+        JointNotFoundError: a name is not a joint of ``model``.
+        InvalidInputError: a position outside the joint's limits.
+    """
     names = [str(n) for n in list(model.names)[1:]]
-    q_ref = pin.neutral(model)
-    ids = []
+    q_ref: FloatArray = np.array(pin.neutral(model), dtype=float)
     for jname, value in locks.items():
         if not model.existJointName(jname):
             raise JointNotFoundError(jname, names)
-        jid = model.getJointId(jname)
-        ids.append(jid)
-        joint = model.joints[jid]
-        if value is not None:
-            if joint.nq != 1:
-                raise ShapeError(f"locked_joints[{jname!r}]", (), "None for a continuous joint")
-            q_ref[joint.idx_q] = float(value)
-    reduced = pin.buildReducedModel(model, ids, q_ref)
-    return reduced
+        joint = model.joints[model.getJointId(jname)]
+        if value is None:
+            continue
+        if joint.nq == 2:  # continuous: the angle as (cos, sin)
+            q_ref[joint.idx_q : joint.idx_q + 2] = math.cos(value), math.sin(value)
+            continue
+        lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+        if lo < hi and not lo <= value <= hi:  # equal limits: the URDF gives none
+            raise InvalidInputError(
+                f"locked_joints[{jname!r}] = {value:g} is outside the joint's limits "
+                f"[{lo:g}, {hi:g}]"
+            )
+        q_ref[joint.idx_q] = value
+    return q_ref
+
+
+def _lock_joints(model: pin.Model, locks: Mapping[str, float | None]) -> pin.Model:
+    """``model`` reduced by the joints of ``locks``, each held at its given position."""
+    q_ref = _locked_configuration(model, locks)
+    ids = [model.getJointId(name) for name in locks]
+    return pin.buildReducedModel(model, ids, q_ref)
