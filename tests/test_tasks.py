@@ -9,11 +9,14 @@ import pytest
 import opfric
 from opfric.exceptions import (
     ChoiceError,
+    GainError,
     InverseKinematicsError,
     KinematicSingularityError,
+    NonFiniteError,
     RedundantRobotError,
     RepresentationSingularityError,
     ShapeError,
+    WrongTypeError,
 )
 from opfric.robot import FrameTerms
 from opfric.tasks.pose import rpy_rate_matrix, rpy_rate_matrix_inverse
@@ -217,10 +220,148 @@ def test_rotvec_output_is_relative_to_the_reference(ur5, rng):
 
 
 def test_rotvec_options_are_checked(ur5):
-    with pytest.raises(opfric.exceptions.GainError, match="reference must be a 3 x 3 rotation"):
+    with pytest.raises(GainError, match=r"reference must be a rotation matrix \(R' R = I\)"):
         opfric.PoseTask(ur5, orientation="rotvec", reference=np.ones((3, 3)))
     with pytest.raises(opfric.exceptions.InvalidInputError, match="reference= is for"):
         opfric.PoseTask(ur5, orientation="rpy", reference=np.eye(3))
+    with pytest.raises(ShapeError, match=r"reference has shape \(2, 2\); expected \(3, 3\)"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference=np.eye(2))
+    with pytest.raises(NonFiniteError, match="reference must be finite"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference=np.full((3, 3), np.nan))
+    with pytest.raises(WrongTypeError, match="reference must be a 3 x 3 rotation matrix"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference="eye")
+
+
+@pytest.mark.parametrize("reflection", [np.diag([1.0, 1.0, -1.0]), -np.eye(3)])
+def test_rotvec_reference_with_determinant_minus_one_is_refused(ur5, reflection):
+    # orthonormal, so R' R = I holds: only the determinant tells a reflection
+    np.testing.assert_allclose(reflection.T @ reflection, np.eye(3))
+    with pytest.raises(GainError, match=r"proper rotation \(determinant \+1\), not a reflection"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference=reflection)
+
+
+def test_task_of_a_wrong_robot_type_is_refused(pelican):
+    for bad in (None, "pelican", 3, pelican.model):
+        with pytest.raises(
+            WrongTypeError, match=r"robot must be a Robot \(from opfric.load_robot\)"
+        ):
+            opfric.PositionTask(bad, axes="xz")
+        with pytest.raises(WrongTypeError, match="robot must be a Robot"):
+            opfric.PoseTask(bad)
+    with pytest.raises(WrongTypeError, match="frame must be a frame name"):
+        opfric.PositionTask(pelican, axes="xz", frame=3)
+    with pytest.raises(GainError, match="max_condition must be a number >= 1"):
+        opfric.PositionTask(pelican, axes="xz", max_condition=0.5)
+
+
+def test_too_few_joints_suggests_a_task_of_the_arms_size(pelican, z1_3dof):
+    with pytest.raises(RedundantRobotError) as info:
+        opfric.PositionTask(pelican, axes="xyz")
+    message = str(info.value)
+    assert "the arm has too few joints" in message
+    assert "lock" not in message  # locking joints cannot add any
+    assert "PositionTask(robot, axes='xz')" in message  # the Pelican moves in the x-z plane
+    with pytest.raises(RedundantRobotError, match=r"too few joints.*axes='xz'"):
+        opfric.PoseTask(pelican)
+    with pytest.raises(RedundantRobotError, match=r"too few joints.*axes='xyz'"):
+        opfric.PoseTask(z1_3dof)
+
+
+def test_too_many_joints_says_how_many_to_lock(ur5):
+    with pytest.raises(RedundantRobotError, match=r"PoseTask\(robot\).*lock 3 joints"):
+        opfric.PositionTask(ur5, axes="xyz")
+
+
+def test_inverse_kinematics_options_are_checked(pelican):
+    task = opfric.PositionTask(pelican, axes="xz")
+    with pytest.raises(GainError, match="tol must be a positive number; got 'a'"):
+        task.inverse_kinematics([0.1, 0.3], tol="a")
+    with pytest.raises(GainError, match="tol must be a positive number; got"):
+        task.inverse_kinematics([0.1, 0.3], tol=1 + 2j)
+    with pytest.raises(GainError, match=r"max_iterations must be an integer >= 1; got 0"):
+        task.inverse_kinematics([0.1, 0.3], max_iterations=0)
+    with pytest.raises(WrongTypeError, match="q_guess must be a configuration"):
+        task.inverse_kinematics([0.1, 0.3], "ab")
+
+
+def test_inverse_kinematics_near_pitch_half_pi_names_the_rpy_singularity(ur5):
+    task = opfric.PoseTask(ur5, orientation="rpy")
+    q = ur5.q_from_angles(GOAL_ANGLES)
+    target = task.output(q)
+    target[4] = np.pi / 2 - 1e-5  # inside the band where cond(E) exceeds max_condition
+    with pytest.raises(InverseKinematicsError) as info:
+        task.inverse_kinematics(target, q)
+    message = str(info.value)
+    assert "pitch 1.5708 rad is near +-pi/2" in message
+    assert "representation singularity" in message
+    assert "orientation='rotvec'" in message
+    # the same target, as a rotation vector relative to its own orientation, is reachable
+    R = pin.rpy.rpyToMatrix(*target[3:])
+    rotvec = opfric.PoseTask(ur5, orientation="rotvec", reference=R)
+    q_found = rotvec.inverse_kinematics(np.concatenate([target[:3], np.zeros(3)]), q)
+    np.testing.assert_allclose(ur5.frame_terms(q_found).rotation, R, atol=1e-8)
+
+
+def test_inverse_kinematics_far_from_the_singularity_gives_the_usual_advice(pelican):
+    task = opfric.PositionTask(pelican, axes="xz")
+    with pytest.raises(InverseKinematicsError, match=r"target unreachable, or start from"):
+        task.inverse_kinematics([0.9, 0.0], [0.5, 1.0])
+
+
+def _log3_coefficient_exact(t: float) -> tuple[float, float]:
+    """a(t) = 1/t^2 - (1 + cos t) / (2 t sin t) and da/dt, to 40 digits (closed form in
+    decimal arithmetic, the derivative by a central difference of step 1e-15)."""
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 60
+
+    def cos_sin(x: Decimal) -> tuple[Decimal, Decimal]:
+        c, s, term, k = Decimal(1), x, Decimal(1), 1
+        while abs(term) > Decimal(10) ** -58:
+            term *= -x * x / ((2 * k - 1) * (2 * k))
+            c += term
+            k += 1
+        term, k = x, 1
+        while abs(term) > Decimal(10) ** -58:
+            term *= -x * x / ((2 * k) * (2 * k + 1))
+            s += term
+            k += 1
+        return c, s
+
+    def a(x: Decimal) -> Decimal:
+        c, s = cos_sin(x)
+        return 1 / (x * x) - (1 + c) / (2 * x * s)
+
+    x, h = Decimal(t), Decimal("1e-15")
+    return float(a(x)), float((a(x + h) - a(x - h)) / (2 * h))
+
+
+@pytest.mark.parametrize("t", [1e-7, 1e-5, 3e-4, 9.99e-4, 1e-3, 0.05, 0.0999, 0.1, 0.3, 2.0])
+def test_log3_coefficient_matches_its_closed_form_on_both_sides_of_the_series(t):
+    from opfric.tasks.pose import _LOG3_SERIES_BELOW, _log3_coefficient
+
+    a, da = _log3_coefficient(t)
+    a_exact, da_exact = _log3_coefficient_exact(t)
+    series = t < _LOG3_SERIES_BELOW
+    # the series is exact to float64 there; the closed form in float64 loses about
+    # 12 eps / t^2 (a) and 720 eps / t^4 (da/dt) to cancellation
+    np.testing.assert_allclose(a, a_exact, rtol=1e-14 if series else 1e-12)
+    np.testing.assert_allclose(da, da_exact, rtol=1e-12 if series else 1e-8)
+
+
+@pytest.mark.parametrize("scale", [1e-4, 5e-4, 9e-4])
+def test_log3_jacobian_dot_below_the_series_switch(scale, rng):
+    """Finite differences of Jlog3 at |theta| < 1e-3, where the series is used; the
+    difference is taken with the closed form's own points kept in the series range."""
+    from opfric.tasks.pose import log3_jacobian, log3_jacobian_dot
+
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        theta = scale * axis / np.linalg.norm(axis)
+        theta_dot = rng.normal(size=3)
+        h = 1e-6  # theta +- h theta_dot stays below 1e-3: the series on both sides
+        fd = (log3_jacobian(theta + h * theta_dot) - log3_jacobian(theta - h * theta_dot)) / (2 * h)
+        np.testing.assert_allclose(log3_jacobian_dot(theta, theta_dot), fd, atol=1e-8)
 
 
 def test_ur5_regulates_with_the_rotation_vector(ur5):

@@ -15,12 +15,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._kernel_spec import TaskSpec
-from .._validation import FloatArray, as_vector, positive_scalar
+from .._validation import FloatArray, as_vector, integer, positive_scalar
 from ..exceptions import (
+    GainError,
     InverseKinematicsError,
     KinematicSingularityError,
     RedundantRobotError,
     RepresentationSingularityError,
+    WrongTypeError,
 )
 from ..robot import FrameTerms, Robot
 
@@ -57,12 +59,16 @@ class Task(ABC):
     angular: tuple[int, ...] = ()
 
     def __init__(self, robot: Robot, *, frame: str | None = None, max_condition: float = 1e4):
+        if not isinstance(robot, Robot):
+            raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
         self.robot = robot
         self.frame = frame if frame is not None else robot.tip
         self.frame_id = robot.frame_id(self.frame)
         self.max_condition = positive_scalar("max_condition", max_condition)
+        if self.max_condition < 1:
+            raise GainError("max_condition", max_condition, "a number >= 1 (as every cond(J))")
         if self.dim != robot.nv:
-            raise RedundantRobotError(self.dim, robot.nv, repr(self))
+            raise RedundantRobotError(self.dim, robot.nv, repr(self), advice=self.size_advice())
         self._angular = np.array(self.angular, dtype=int)
 
     @property
@@ -88,6 +94,14 @@ class Task(ABC):
         ``kind`` is ``None`` here: a task of another class is recorded but not rebuilt.
         """
         return {"kind": None, "frame": self.frame, "max_condition": self.max_condition}
+
+    def size_advice(self) -> str | None:
+        """What to use instead when the task's dimension is not the robot's ``nv``."""
+        return None
+
+    def inverse_kinematics_hint(self, target: FloatArray, q_last: FloatArray) -> str | None:
+        """Why inverse kinematics may have failed, when the task knows (else ``None``)."""
+        return None
 
     # --- convenience wrappers (each runs a kinematics pass) ---------------------------
 
@@ -164,8 +178,11 @@ class Task(ABC):
 
         Raises:
             InverseKinematicsError: no convergence to ``tol`` (the target may be
-                unreachable); it carries the last iterate.
+                unreachable, or, for roll-pitch-yaw, near the representation singularity
+                the message names); it carries the last iterate.
         """
+        tol = positive_scalar("tol", tol)
+        max_iterations = integer("max_iterations", max_iterations, minimum=1)
         target = self.check_output(y)
         q = self.robot.neutral() if q_guess is None else self.robot.check_q(q_guess, "q_guess")
         damping = 1e-6
@@ -199,4 +216,7 @@ class Task(ABC):
         if np.sqrt(cost) < tol:
             self.check_singularity(state, q)
             return q
-        raise InverseKinematicsError(target.tolist(), float(np.sqrt(cost)), iterations, q.tolist())
+        raise InverseKinematicsError(
+            target.tolist(), float(np.sqrt(cost)), iterations, q.tolist(),
+            hint=self.inverse_kinematics_hint(target, q),
+        )  # fmt: skip

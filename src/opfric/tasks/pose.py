@@ -10,15 +10,18 @@ from numpy.typing import ArrayLike
 
 from .._kernel_spec import TaskKind, TaskSpec
 from .._overrides import overrides
-from .._validation import FloatArray
+from .._validation import FloatArray, real_array
 from ..exceptions import (
     ChoiceError,
     GainError,
     InvalidInputError,
+    NonFiniteError,
     RepresentationSingularityError,
+    ShapeError,
 )
 from ..robot import FrameTerms, Robot
 from .base import Task, TaskState
+from .position import motion_axes
 
 ORIENTATIONS = ("rpy", "rotvec")
 
@@ -55,15 +58,49 @@ def rpy_rate_matrix_dot(rpy: FloatArray, rpy_dot: FloatArray) -> FloatArray:
     )
 
 
+#: below this angle [rad] a(t) and da/dt come from their series: the closed form of da/dt
+#: loses about 720 eps / t^4 of its value to cancellation (3 % at t = 1e-3, 7e-10 here),
+#: and the series' first neglected terms are below 1e-17 of theirs
+_LOG3_SERIES_BELOW = 0.1
+
+
 def _log3_coefficient(t: float) -> tuple[float, float]:
-    """``a(t) = 1/t^2 - (1 + cos t) / (2 t sin t)`` and ``da/dt``; series below t = 1e-3."""
-    if t < 1e-3:
-        return 1.0 / 12.0 + t * t / 720.0, t / 360.0 + t**3 / 7560.0
+    """``a(t) = 1/t^2 - (1 + cos t) / (2 t sin t)`` and ``da/dt``.
+
+    ``a(t) = 1/t^2 - cot(t/2) / (2 t)``, whose series (from that of cot) is
+    ``1/12 + t^2/720 + t^4/30240 + t^6/1209600 + t^8/47900160 + ...``; it is used below
+    :data:`_LOG3_SERIES_BELOW`.
+    """
+    if t < _LOG3_SERIES_BELOW:
+        t2 = t * t
+        a = 1.0 / 12.0 + t2 * (
+            1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 * (1.0 / 1209600.0 + t2 / 47900160.0))
+        )
+        da = t * (1.0 / 360.0 + t2 * (1.0 / 7560.0 + t2 * (1.0 / 201600.0 + t2 / 5987520.0)))
+        return a, da
     s, c = np.sin(t), np.cos(t)
     num, den = 1.0 + c, 2.0 * t * s
     a = 1.0 / t**2 - num / den
     da = -2.0 / t**3 - (-s * den - num * (2.0 * s + 2.0 * t * c)) / den**2
     return float(a), float(da)
+
+
+# inverse kinematics that fails with |cos(pitch)| below this names the rpy singularity
+_IK_HINT_COS_PITCH = 0.1
+
+
+def _rotation(name: str, value: object) -> FloatArray:
+    """A proper rotation matrix (3, 3): orthonormal, determinant +1, finite."""
+    R = real_array(name, value, "a 3 x 3 rotation matrix")
+    if R.shape != (3, 3):
+        raise ShapeError(name, R.shape, "(3, 3), a rotation matrix")
+    if not np.all(np.isfinite(R)):
+        raise NonFiniteError(name, R.tolist())
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
+        raise GainError(name, R.tolist(), "a rotation matrix (R' R = I)")
+    if np.linalg.det(R) < 0:
+        raise GainError(name, R.tolist(), "a proper rotation (determinant +1), not a reflection")
+    return R
 
 
 def _skew(w: FloatArray) -> FloatArray:
@@ -134,10 +171,7 @@ class PoseTask(Task):
         self.orientation = orientation
         if orientation == "rotvec":
             self.angular = ()  # a rotation vector is not three periodic angles
-            R = np.eye(3) if reference is None else np.asarray(reference, dtype=float)
-            if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
-                raise GainError("reference", R.tolist(), "a 3 x 3 rotation matrix")
-            self.reference = R
+            self.reference = np.eye(3) if reference is None else _rotation("reference", reference)
         elif reference is not None:
             raise InvalidInputError("reference= is for orientation='rotvec' only")
         super().__init__(robot, frame=frame, max_condition=max_condition)
@@ -147,6 +181,31 @@ class PoseTask(Task):
     @property
     def dim(self) -> int:
         return 6
+
+    def size_advice(self) -> str | None:
+        nv = self.robot.nv
+        if nv <= 3:
+            axes = motion_axes(self.robot, nv, frame_id=self.robot.frame_id(self.frame))
+            return f"take a position task, e.g. PositionTask(robot, axes={axes!r})"
+        if nv < 6:
+            return "lock joints down to 3 for a PositionTask(robot, axes='xyz')"
+        return None
+
+    def inverse_kinematics_hint(self, target: FloatArray, q_last: FloatArray) -> str | None:
+        """Near pitch = +-pi/2 roll-pitch-yaw is singular: say so, and what to use."""
+        if self.orientation != "rpy":
+            return None
+        last = np.asarray(
+            pin.rpy.matrixToRpy(self.robot.frame_terms(q_last, None, self.frame_id).rotation)
+        )
+        pitch = target[4] if abs(np.cos(target[4])) <= abs(np.cos(last[1])) else last[1]
+        if abs(np.cos(pitch)) > _IK_HINT_COS_PITCH:
+            return None
+        return (
+            f"pitch {pitch:.4f} rad is near +-pi/2, where roll-pitch-yaw angles are singular: "
+            "a representation singularity, not the arm's; use PoseTask(robot, "
+            "orientation='rotvec', reference=<the target's rotation>)"
+        )
 
     def evaluate(self, terms: FrameTerms) -> TaskState:
         if self.orientation == "rotvec":

@@ -13,6 +13,24 @@ from ..robot import FrameTerms, Robot
 from .base import Task, TaskState
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+_SAMPLES = 8  # configurations (seeded) over which motion_axes looks at the tip
+
+
+def motion_axes(robot: Robot, count: int, *, frame_id: int | None = None) -> str:
+    """The ``count`` world axes along which a frame (default: the tip) moves most.
+
+    The size of each row of the linear Jacobian, summed over the neutral configuration and
+    a few seeded random ones: for a planar arm in the x-z plane and ``count = 2``, ``"xz"``.
+    """
+    rng = np.random.default_rng(0)
+    configurations = [robot.neutral()]
+    configurations += [robot.random_configuration(rng) for _ in range(_SAMPLES - 1)]
+    motion = sum(
+        np.abs(robot.frame_terms(q, None, frame_id).jacobian[:3]).sum(axis=1)
+        for q in configurations
+    )
+    keep = sorted(np.argsort(-np.asarray(motion), kind="stable")[:count].tolist())
+    return "".join("xyz"[k] for k in keep)
 
 
 class PositionTask(Task):
@@ -50,6 +68,15 @@ class PositionTask(Task):
     @property
     def dim(self) -> int:
         return len(self.axes)
+
+    def size_advice(self) -> str | None:
+        nv = self.robot.nv
+        if nv < self.dim:
+            axes = motion_axes(self.robot, nv, frame_id=self.robot.frame_id(self.frame))
+            return f"take {nv} axes, e.g. PositionTask(robot, axes={axes!r}) (the tip's plane)"
+        if nv == 6:
+            return "take PoseTask(robot) for a 6-joint arm"
+        return None
 
     def evaluate(self, terms: FrameTerms) -> TaskState:
         rows = self._rows
