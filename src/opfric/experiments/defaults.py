@@ -5,10 +5,12 @@ start and target. Any other arm gets the values below, all in this one place, an
 command line says so with a warning line. They are assumptions of a plausible size,
 not identified values:
 
-- friction: Dahl (2)-(3) with the Coulomb level ``fc_i`` = :data:`COULOMB_FRACTION`
-  of joint ``i``'s effort limit (:data:`COULOMB_WITHOUT_LIMIT` if the URDF gives none),
-  a presliding length ``fc / sigma0`` of :data:`PRESLIDING_LENGTH`, and
-  ``fv = VISCOUS_PER_COULOMB * fc``;
+- friction: Dahl (2)-(3) with the Coulomb level ``fc_i`` the URDF's
+  ``<dynamics friction=...>`` of joint ``i`` where it gives one (> 0), else
+  :data:`COULOMB_FRACTION` of the joint's effort limit (:data:`COULOMB_WITHOUT_LIMIT` if
+  the URDF gives none); the viscous coefficient ``fv_i`` the URDF's ``<dynamics
+  damping=...>`` where it gives one (> 0), else ``VISCOUS_PER_COULOMB * fc_i``; and a
+  presliding length ``fc / sigma0`` of :data:`PRESLIDING_LENGTH`;
 - gains: ``Kp = KP``, ``Kv = KV`` on every component, and the observer gain ``K0`` that
   gives each joint the error decay :data:`OBSERVER_RATE` at the start
   (:func:`~opfric.control.observer_gains_for_rate`);
@@ -21,7 +23,12 @@ not identified values:
   limits shrunk by :data:`START_MARGIN`) whose Jacobian has a condition number below
   :data:`START_MAX_CONDITION`;
 - target: the output at the goal angles of :data:`KNOWN_POSES`, else the output after
-  moving every joint by :data:`TARGET_OFFSET` from the start (if that is not singular).
+  moving the joints from the start by the first of :data:`TARGET_OFFSETS` (every joint by
+  :data:`TARGET_OFFSET`, then the other signs) whose goal is not singular.
+
+On an arm mounted on a plane (its first joint turns about the world's vertical axis), the
+start and the target also keep the tip above that plane (world ``z > 0``): a yaw base
+cannot reach below its own mounting.
 """
 
 from __future__ import annotations
@@ -70,13 +77,19 @@ START_SEED = 0
 START_MARGIN = 0.2  # [rad]
 START_TRIES = 200
 TARGET_OFFSET = 0.2  # [rad] per joint
+#: sign patterns of the per-joint goal offset, tried in order (+, -, alternating)
+TARGET_OFFSETS = ("+", "-", "+-", "-+")
 
 
 def default_friction(robot: Robot) -> DahlFriction:
     """The default Dahl friction of ``robot`` (see the module docstring)."""
     limit = robot.effort_limit
     fc = np.where((limit > 0) & np.isfinite(limit), COULOMB_FRACTION * limit, COULOMB_WITHOUT_LIMIT)
-    return DahlFriction(sigma0=fc / PRESLIDING_LENGTH, fc=fc, fv=VISCOUS_PER_COULOMB * fc)
+    urdf_fc = np.array(robot.model.friction, dtype=float)  # (nv,) [N m], 0 where not given
+    urdf_fv = np.array(robot.model.damping, dtype=float)  # (nv,) [N m s/rad]
+    fc = np.where(urdf_fc > 0, urdf_fc, fc)
+    fv = np.where(urdf_fv > 0, urdf_fv, VISCOUS_PER_COULOMB * fc)
+    return DahlFriction(sigma0=fc / PRESLIDING_LENGTH, fc=fc, fv=fv)
 
 
 def default_observer_gains(robot: Robot, q: FloatArray, friction: DahlFriction) -> FloatArray:
@@ -126,12 +139,25 @@ def default_task(robot: Robot, *, q: FloatArray | None = None) -> Task:
     )
 
 
+def has_yaw_base(robot: Robot) -> bool:
+    """Whether the first joint turns about the world's vertical (an arm on a mounting plane)."""
+    axis = robot.frame_terms(robot.neutral()).jacobian[3:, 0]  # (3,) angular column
+    norm = float(np.linalg.norm(axis))
+    return norm > 0.5 and abs(float(axis[2])) > 0.99 * norm
+
+
 def _is_regular(task: Task, q: FloatArray, max_condition: float) -> bool:
+    """Regular enough, and (on a yaw base) with the tip above the mounting plane."""
     try:
         state = task.check(q)
     except SingularityError:
         return False
-    return task.condition_number(state) < max_condition
+    if task.condition_number(state) >= max_condition:
+        return False
+    robot = task.robot
+    if has_yaw_base(robot):
+        return bool(robot.frame_terms(q, None, task.frame_id).position[2] > 0)
+    return True
 
 
 def _draw_angles(robot: Robot, rng: np.random.Generator) -> FloatArray:
@@ -168,11 +194,27 @@ def default_start(robot: Robot, task: Task) -> FloatArray:
         q = robot.q_from_angles(_draw_angles(robot, rng))
         if _is_regular(task, q, START_MAX_CONDITION):
             return q
+    still = _joints_not_moving(robot, task)
+    why = (
+        f"the tip frame {robot.tip!r} does not move with joint(s) {still}: lock them "
+        f"(--lock {still[0]}) or choose another tip (--tip)"
+        if still
+        else f"give --q0 or --start, or check the tip frame {robot.tip!r} (--tip): it must "
+        "move with every joint"
+    )
     raise InvalidInputError(
         f"found no start configuration of robot {robot.name!r} with a Jacobian condition "
-        f"number below {START_MAX_CONDITION:g} in {START_TRIES} tries: give --q0 or --start, "
-        f"or check the tip frame {robot.tip!r} (--tip): it must move with every joint"
+        f"number below {START_MAX_CONDITION:g} in {START_TRIES} tries: {why}"
     )
+
+
+def _joints_not_moving(robot: Robot, task: Task) -> list[str]:
+    """The joints whose motion never moves the task's output (seeded configurations)."""
+    rng = np.random.default_rng(START_SEED)
+    moved = np.zeros(robot.nv)
+    for q in [robot.neutral(), *(robot.random_configuration(rng) for _ in range(5))]:
+        moved += np.abs(task.state(q).geometric).sum(axis=0)
+    return [name for name, m in zip(robot.joint_names, moved, strict=True) if m < 1e-12]
 
 
 def default_target(robot: Robot, task: Task, q_start: FloatArray) -> FloatArray:
@@ -183,12 +225,20 @@ def default_target(robot: Robot, task: Task, q_start: FloatArray) -> FloatArray:
     """
     known = KNOWN_POSES.get(robot.name)
     if known is not None and robot.nv == len(known[1]):
-        q_goal = robot.q_from_angles(known[1])
+        goals = [robot.q_from_angles(known[1])]
     else:
-        q_goal = robot.integrate(q_start, np.full(robot.nv, TARGET_OFFSET))
-    if not _is_regular(task, q_goal, START_MAX_CONDITION):
-        raise InvalidInputError(
-            f"robot {robot.name!r} has no regular default target: give --target "
-            f"({task.dim} numbers, the output of {task!r})"
-        )
-    return task.output(q_goal)
+        goals = [robot.integrate(q_start, _offset(pattern, robot.nv)) for pattern in TARGET_OFFSETS]
+    for q_goal in goals:
+        if _is_regular(task, q_goal, START_MAX_CONDITION):
+            return task.output(q_goal)
+    above = " with the tip above its mounting plane" if has_yaw_base(robot) else ""
+    raise InvalidInputError(
+        f"robot {robot.name!r} has no regular default target{above}: give --target "
+        f"({task.dim} numbers, the output of {task!r})"
+    )
+
+
+def _offset(pattern: str, n: int) -> FloatArray:
+    """Per-joint goal offset [rad]: ``TARGET_OFFSET`` with the signs of ``pattern`` (cycled)."""
+    signs = [1.0 if pattern[i % len(pattern)] == "+" else -1.0 for i in range(n)]
+    return TARGET_OFFSET * np.array(signs)
