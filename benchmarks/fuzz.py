@@ -455,7 +455,8 @@ def chk_robot(robot: Any, *, tip_given: bool = False) -> dict[str, Any]:
     q = robot.neutral()
     M = robot.mass_matrix(q)
     _finite_or_wrong("M(neutral)", M)
-    if not tip_given and "finger" in robot.tip.lower():
+    finger_robot = all("finger" in name.lower() for name in robot.joint_names)
+    if not tip_given and "finger" in robot.tip.lower() and not finger_robot:
         raise WrongResult(f"default tip {robot.tip!r} is a finger of the gripper")
     return {"nq": robot.nq, "nv": robot.nv, "tip": robot.tip}
 
@@ -497,9 +498,12 @@ def chk_angles(robot: Any, angles: Any) -> Any:
     """``q_from_angles`` and ``angles_from_q`` are inverse (angles in (-pi, pi])."""
     q = robot.q_from_angles(angles)
     back = robot.angles_from_q(q)
-    wrapped = np.asarray(angles, dtype=float)
-    wrapped = np.where(np.abs(wrapped) <= np.pi, wrapped, np.angle(np.exp(1j * wrapped)))
-    if not np.allclose(np.angle(np.exp(1j * (back - wrapped))), 0.0, atol=1e-9):
+    given = np.asarray(angles, dtype=float)
+    if robot.nq == robot.nv:  # no continuous joint: no wrapping
+        same = np.allclose(back, given, rtol=1e-12, atol=1e-12)
+    else:
+        same = np.allclose(np.angle(np.exp(1j * (back - given))), 0.0, atol=1e-9)
+    if not same:
         raise WrongResult("angles_from_q(q_from_angles(a)) != a")
     return back
 
@@ -535,7 +539,10 @@ def chk_jacobian(task: Any, q: Any) -> Any:
 def chk_ik(task: Any, y: Any, q_guess: Any = None, **kwargs: Any) -> Any:
     """Inverse kinematics returns a configuration whose output is the target."""
     q = task.inverse_kinematics(y, q_guess, **kwargs)
-    tol = max(1e-6, 10 * float(kwargs.get("tol", 1e-10)))
+    try:
+        tol = max(1e-6, 10 * float(kwargs.get("tol", 1e-10)))
+    except (TypeError, ValueError, OverflowError):
+        raise WrongResult(f"accepted tol = {kwargs['tol']!r}") from None
     miss = float(np.linalg.norm(task.error(np.asarray(y, dtype=float), task.output(q))))
     if not miss <= tol:
         raise WrongResult(f"inverse kinematics answer misses the target by {miss:.3g}")
@@ -994,7 +1001,9 @@ class Gen:
             return Arg("[" + ", ".join("True" for _ in range(n)) + "]", None)
         return self.junk(optional=optional)
 
-    def q(self, robot: str, nq: int, nv: int, *, within_limits: bool = False) -> Arg:
+    def q(
+        self, robot: str, nq: int, nv: int, *, within_limits: bool = False, optional: bool = False
+    ) -> Arg:
         """A configuration of fixture ``robot`` (``within_limits``: outside is invalid)."""
         k = self.r.random()
         if k < 0.45:
@@ -1015,7 +1024,7 @@ class Gen:
             return Arg("[" + ", ".join(bad) + "]", False)
         if k < 0.8:
             return Arg(f"str({robot}.neutral().tolist())", False)
-        return self.junk()
+        return self.junk(optional=optional)
 
     def gain(self, n: int) -> Arg:
         """A gain: scalar, diagonal or matrix; symmetric positive definite is valid."""
@@ -1234,7 +1243,7 @@ def fam_robot(g: Gen) -> Call:
         - pin.Model()
         - {name}.data
     """))  # fmt: skip
-    tip = g.pick((Arg("None", True), Arg(repr(frames[0]), True), *FRAME_JUNK[:3]))
+    tip = g.pick((Arg("None", True), Arg(repr(frames[0]), True), *FRAME_JUNK[2:5]))
     code = f"chk_robot(Robot({model.code}, tip={tip.code}), tip_given=True)"
     return _call("robot", code, model, tip)
 
@@ -1325,7 +1334,7 @@ def fam_tasks(g: Gen) -> Call:
         y = Arg(f"{task}.output({name}.random_configuration(rng({g.seed()})))", True)
     else:
         y = g.vector(nv, -1, 1, scalar_ok=False)
-    guess = g.q(name, nq, nv) if g.chance(0.5) else Arg("None", True)
+    guess = g.q(name, nq, nv, optional=True) if g.chance(0.5) else Arg("None", True)
     args, parts = [y, guess], [task, y.code, guess.code]
     if g.chance(0.3):
         args.append(g.positive_scalar(1e-12, 1e-4))
@@ -1344,15 +1353,15 @@ def fam_friction(g: Gen) -> Call:
     n = int(g.r.integers(1, 7))
     n_joints = g.count(1, 6, optional=True) if g.chance(0.2) else None
 
-    def par(lo: float, hi: float, sign: str, *, alone: bool = False) -> Arg:
+    def par(lo: float, hi: float, sign: str) -> Arg:
         if g.chance(0.15):  # extreme but finite: the maths must stay finite, or refuse it
             return Arg(_num(g.pick(EXTREMES)), None)
-        # a lone vector sets the number of joints: any non-empty length is valid
-        return g.vector(n, lo, hi, sign=sign, free_length=alone and n_joints is None)
+        # vectors set the number of joints: a length is judged only against n_joints
+        return g.vector(n, lo, hi, sign=sign, free_length=n_joints is None)
 
     k = g.r.random()
     if k < 0.2:
-        cls, args = "ViscousFriction", [par(0, 2, "nonneg", alone=True)]
+        cls, args = "ViscousFriction", [par(0, 2, "nonneg")]
     elif k < 0.4:
         cls, args = "ViscousCoulombFriction", [par(0, 2, "nonneg"), par(0.1, 5, "positive")]
     elif k < 0.75:
@@ -1472,7 +1481,8 @@ def fam_compensation(g: Gen) -> Call:
         fv = g.vector(n, 0, 2, sign="nonneg", free_length=True)
         return _call("compensation", f"use_comp(ViscousCompensation({fv.code}), {g.seed()})", fv)
     if k < 0.3:
-        fv, fc = g.vector(n, 0, 2, sign="nonneg"), g.vector(n, 0.1, 5, sign="positive")
+        fv = g.vector(n, 0, 2, sign="nonneg", free_length=True)
+        fc = g.vector(n, 0.1, 5, sign="positive", free_length=True)
         code = f"use_comp(ViscousCoulombCompensation({fv.code}, {fc.code}), {g.seed()})"
         return _call("compensation", code, fv, fc)
     if k < 0.65:
@@ -1534,7 +1544,7 @@ def fam_controller(g: Gen) -> Call:
             y = Arg(f"pel_task().output(pelican.random_configuration(rng({g.seed()})))", True)
         else:
             y = g.vector(2, -0.5, 0.5, scalar_ok=False)
-        guess = g.q("pelican", 2, 2) if g.chance(0.4) else Arg("None", True)
+        guess = g.q("pelican", 2, 2, optional=True) if g.chance(0.4) else Arg("None", True)
         return _call("controller", f"{ctrl}.set_target({y.code}, q_guess={guess.code})", y, guess)
     if k < 0.6:
         q = g.q("pelican", 2, 2)
