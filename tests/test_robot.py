@@ -5,21 +5,26 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import opfric
 from opfric.exceptions import (
     FrameNotFoundError,
+    GainError,
+    InvalidInputError,
     JointNotFoundError,
     NonFiniteError,
     OpfricError,
     RobotNotFoundError,
     ShapeError,
     URDFError,
+    WrongTypeError,
 )
 from opfric.robot import bundled_robot_data
 
 from . import pelican_closed_form as cf
+from .urdf_files import chain, write
 
 
 def _random_states(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -184,3 +189,158 @@ def test_missing_mesh_is_a_urdf_error(tmp_path):
     assert robot.nv == 1  # the kinematics load without the meshes
     with pytest.raises(URDFError, match=r"l1\.stl.*package_dirs"):
         _ = robot.visual_model
+
+
+@pytest.mark.parametrize(
+    ("q", "error", "message"),
+    [
+        ("ab", WrongTypeError, r"q must be a configuration of \(2,\) numbers; got str 'ab'"),
+        ([[1.0], [1.0, 2.0]], ShapeError, r"q has a ragged nesting"),
+        ([1.0 + 2.0j, 0.0], WrongTypeError, r"got list \[\(1\+2j\), 0.0\]"),
+        ([10**400, 0.0], NonFiniteError, r"q must be finite"),
+        (10**400, NonFiniteError, r"q must be finite; got an integer of 401 digits"),
+        ([True, False], WrongTypeError, r"got list \[True, False\]"),
+        (None, WrongTypeError, r"got NoneType None"),
+        ([None, 1.0], WrongTypeError, r"got list \[None, 1.0\]"),
+        (np.array(["0.1", "0.2"]), WrongTypeError, r"got ndarray"),
+        (object(), WrongTypeError, r"got object"),
+    ],
+)
+def test_check_q_refuses_what_is_not_numbers(pelican, q, error, message):
+    with pytest.raises(error, match=message):
+        pelican.check_q(q)
+
+
+def test_frame_id_of_a_non_string(pelican):
+    for bad in (3, None, b"tip", ["tip"]):
+        with pytest.raises(WrongTypeError, match=r"frame must be a frame name \(str\)"):
+            pelican.frame_id(bad)  # type: ignore[arg-type]
+
+
+def test_frame_id_where_a_link_and_a_joint_share_a_name():
+    so100 = opfric.load_robot("so100")  # 'gripper' names a joint and a link
+    fid = so100.frame_id("gripper")
+    assert so100.model.frames[fid].type == pin.FrameType.BODY
+
+
+def test_a_very_long_name_is_not_found_rather_than_an_os_error():
+    with pytest.raises(RobotNotFoundError) as info:
+        opfric.load_robot("a" * 5000)  # Path.is_file() raises OSError (name too long)
+    assert "(5000 characters)" in str(info.value)
+    assert len(str(info.value)) < 3000
+    with pytest.raises(URDFError, match="no such file"):
+        opfric.load_robot("a" * 5000 + ".urdf")
+
+
+def test_a_name_of_a_wrong_type():
+    for bad in (None, 3, b"ur5", ["ur5"]):
+        with pytest.raises(WrongTypeError, match="name_or_path must be a robot name or the path"):
+            opfric.load_robot(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("typo", "meant"), [("kinva", "kinova"), ("UR5", "ur5"), ("pelicna", "pelican")]
+)
+def test_an_unknown_name_suggests_the_close_ones(typo, meant):
+    with pytest.raises(RobotNotFoundError) as info:
+        opfric.load_robot(typo)
+    assert info.value.suggestions[0] == meant
+    assert f"Did you mean {meant!r}" in str(info.value)
+
+
+def test_an_unknown_name_lists_the_arms_apart_from_other_robots():
+    with pytest.raises(RobotNotFoundError) as info:
+        opfric.load_robot("no_such_arm")
+    error = info.value
+    assert {"ur5", "ur10", "kinova", "panda", "xarm7", "z1"} <= set(error.arms)
+    for not_an_arm in ("talos", "solo12", "anymal", "allegro_right_hand", "iris", "tiago"):
+        assert not_an_arm in error.example_robot_data
+        assert not_an_arm not in error.arms
+    message = str(error)
+    arms_at, others_at = message.index("Arms in example-robot-data"), message.index("Other ")
+    assert arms_at < message.index("'ur5'") < others_at < message.index("'talos'")
+
+
+@pytest.mark.parametrize(
+    ("name", "tip"),
+    [
+        ("kinova", "j2s6s200_end_effector"),  # not the finger tip, the model's last frame
+        ("panda", "panda_hand_tcp"),
+        ("xarm7", "link_eef"),
+        ("ur5", "tool0"),
+        ("finger_edu", "finger_tip_link"),  # a finger robot: its fingertip is the tip
+    ],
+)
+def test_default_tip_is_the_end_effector(name, tip):
+    assert opfric.load_robot(name).tip == tip
+
+
+def test_default_tip_of_a_urdf_chain(tmp_path):
+    assert opfric.load_robot(write(tmp_path, chain(3))).tip == "tool0"
+
+
+def test_one_locked_joint_name_is_one_joint(pelican):
+    robot = opfric.load_robot("pelican", locked_joints="elbow")  # not 'e', 'l', 'b', ...
+    assert robot.nv == 1
+    assert robot.locked_joints == {"elbow": None}
+    assert robot.joint_names == ["shoulder"]
+
+
+def test_locked_joints_are_held_at_the_value_given(rng):
+    """The reduced model's kinematics and inertia against the full model's, with the
+    locked joints at their given (not neutral) positions."""
+    locks = {"joint4": 0.3, "joint5": -0.2, "joint6": 0.1, "jointGripper": 0.0}
+    full = opfric.load_robot("z1", tip="link06")
+    reduced = opfric.load_robot("z1", tip="link06", locked_joints=locks)
+    free = [full.joint_names.index(n) for n in reduced.joint_names]
+    for _ in range(10):
+        q_red = reduced.random_configuration(rng)
+        q_full = full.neutral()
+        q_full[free] = q_red
+        for name, value in locks.items():
+            q_full[full.joint_names.index(name)] = value
+        a, b = reduced.frame_terms(q_red), full.frame_terms(q_full)
+        np.testing.assert_allclose(a.position, b.position, atol=1e-12)
+        np.testing.assert_allclose(a.rotation, b.rotation, atol=1e-12)
+        M_full = full.mass_matrix(q_full)
+        np.testing.assert_allclose(
+            reduced.mass_matrix(q_red), M_full[np.ix_(free, free)], atol=1e-12
+        )
+
+
+def test_a_continuous_joint_is_locked_at_an_angle(kinova, rng):
+    joint = "j2s6s200_joint_1"  # continuous: (cos, sin) in q
+    reduced = opfric.load_robot("kinova", tip=kinova.tip, locked_joints={joint: 0.7})
+    assert reduced.nv == 5
+    angles_red = rng.uniform(-1, 1, 5)
+    angles = np.concatenate([[0.7], angles_red])  # joint 1 first in the full model
+    a = reduced.frame_terms(reduced.q_from_angles(angles_red))
+    b = kinova.frame_terms(kinova.q_from_angles(angles))
+    np.testing.assert_allclose(a.position, b.position, atol=1e-12)
+    np.testing.assert_allclose(a.rotation, b.rotation, atol=1e-12)
+
+
+def test_locked_positions_are_checked():
+    with pytest.raises(
+        InvalidInputError, match=r"locked_joints\['elbow'\] = 5 is outside the joint's limits"
+    ):
+        opfric.load_robot("pelican", locked_joints={"elbow": 5.0})
+    with pytest.raises(NonFiniteError, match=r"locked_joints\['elbow'\] must be finite"):
+        opfric.load_robot("pelican", locked_joints={"elbow": np.nan})
+    with pytest.raises(WrongTypeError, match=r"locked_joints\['elbow'\] must be a number"):
+        opfric.load_robot("pelican", locked_joints={"elbow": "a"})
+    for bad in (3, [3], {3: 0.0}, b"elbow"):
+        with pytest.raises(WrongTypeError, match="locked_joints must be"):
+            opfric.load_robot("pelican", locked_joints=bad)  # type: ignore[arg-type]
+
+
+def test_random_configuration_arguments_are_checked(pelican):
+    with pytest.raises(WrongTypeError, match=r"rng must be a numpy.random.Generator"):
+        pelican.random_configuration(3)  # type: ignore[arg-type]
+    with pytest.raises(GainError, match="margin must be a non-negative number"):
+        pelican.random_configuration(np.random.default_rng(0), margin=-0.5)
+
+
+def test_dynamics_that_overflow_are_refused(pelican):
+    with pytest.raises(InvalidInputError, match=r"C\(q, v\) v \+ g\(q\) overflows float64 at"):
+        pelican.nonlinear_effects([0.1, 0.2], [1e200, 1e200])
