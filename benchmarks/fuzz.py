@@ -356,16 +356,26 @@ def ur5_dahl() -> Any:
 def _traj_small() -> Any:
     import opfric
 
-    def build() -> Any:
+    def build() -> Any:  # the NumPy paths: nothing to compile
         return opfric.simulate(
             _CACHE["pelican"],
-            pel_ctrl(pel_obs()),
+            pel_ctrl(pel_obs(), "numpy"),
             friction=pel_dahl(),
             q0=_CACHE["pel_q0"],
             duration=0.02,
+            backend="numpy",
         )
 
     return _cached("traj_small", build)
+
+
+def _warm_up() -> None:
+    """Compile the numba paths once, so that no call's timeout is spent compiling."""
+    import opfric
+
+    pelican = _CACHE["pelican"]
+    ctrl = pel_ctrl(pel_obs())
+    opfric.simulate(pelican, ctrl, friction=pel_dahl(), q0=_CACHE["pel_q0"], duration=0.002)
 
 
 def namespace() -> dict[str, Any]:
@@ -816,7 +826,8 @@ def worker_main(memory_gib: float) -> None:
     os.dup2(2, 1)  # anything the library or Pinocchio prints goes to stderr
     os.chdir(_tmp())
     ns = namespace()
-    # namespace() ran a short simulation: the compiled paths are warm before the first call
+    if os.environ.get("OPFRIC_FUZZ_WARM") == "1":
+        _warm_up()
     proto.write(json.dumps({"ready": True}) + "\n")
     for line in sys.stdin:
         call = json.loads(line)
@@ -1164,7 +1175,8 @@ def fam_load(g: Gen) -> Call:
         target = Arg(repr(name), None if name == "hector" else False)
     elif k < 0.7:
         kind = g.pick(URDF_KINDS)
-        target = Arg(f"urdf({kind.code!r}, {int(g.r.integers(1, 8))})", kind.valid)
+        n = int(g.r.integers(2 if kind.code in ("cycle", "duplicate", "mimic") else 1, 8))
+        target = Arg(f"urdf({kind.code!r}, {n})", kind.valid)
     elif k < 0.73:
         target = Arg(f"urdf('chain', {g.pick((1000, 5000))})", False)  # refuse, do not crash
     elif k < 0.8:
@@ -1824,13 +1836,18 @@ def generate(n_calls: int, seed: int, families: list[str]) -> list[Call]:
 class Worker:
     """One worker subprocess (started, restarted and killed by its own pid only)."""
 
-    def __init__(self, memory_gib: float, tmp: Path, log: Path) -> None:
-        self.memory_gib, self.tmp, self.log = memory_gib, tmp, log
+    def __init__(self, memory_gib: float, tmp: Path, log: Path, *, warm: bool) -> None:
+        self.memory_gib, self.tmp, self.log, self.warm = memory_gib, tmp, log, warm
         self.proc: subprocess.Popen[str] | None = None
         self.starts = 0
 
     def start(self) -> None:
-        env = {**os.environ, "OPFRIC_FUZZ_TMP": str(self.tmp), "PYTHONWARNINGS": "ignore"}
+        env = {
+            **os.environ,
+            "OPFRIC_FUZZ_TMP": str(self.tmp),
+            "OPFRIC_FUZZ_WARM": "1" if self.warm else "0",
+            "PYTHONWARNINGS": "ignore",
+        }
         with self.log.open("a") as log:
             self.proc = subprocess.Popen(
                 [
@@ -1961,7 +1978,8 @@ def fuzz(
     families = families or list(FAMILIES)
     calls = generate(n_calls, seed, families)
     tmp = Path(tempfile.mkdtemp(prefix="opfric-fuzz-"))
-    worker = Worker(memory_gib, tmp, tmp / "worker.log")
+    compiled = {"compensation", "controller", "certificate", "simulate", "trajectory"}
+    worker = Worker(memory_gib, tmp, tmp / "worker.log", warm=bool(compiled & set(families)))
     answers: list[dict[str, Any]] = []
     counts: Counter[str] = Counter()
     start = last = time.monotonic()

@@ -49,9 +49,10 @@ def _numbers(path: str, where: str, text: str | None, count: int) -> list[float]
     try:
         values = [float(x) for x in text.split()]
     except ValueError:
-        raise URDFError(path, f"{where} = {text!r} is not {count} numbers") from None
+        raise URDFError(path, f"{where} = {text!r} is not numbers") from None
     if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise URDFError(path, f"{where} = {text!r}: expected {count} finite numbers")
+        expected = "a finite number" if count == 1 else f"{count} finite numbers"
+        raise URDFError(path, f"{where} = {text!r}: expected {expected}")
     return values
 
 

@@ -166,7 +166,7 @@ class PoseTask(Task):
         max_condition: float = 1e4,
         reference: ArrayLike | None = None,
     ) -> None:
-        if orientation not in ORIENTATIONS:
+        if not isinstance(orientation, str) or orientation not in ORIENTATIONS:
             raise ChoiceError("orientation", orientation, ORIENTATIONS)
         self.orientation = orientation
         if orientation == "rotvec":

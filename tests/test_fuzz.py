@@ -1,0 +1,56 @@
+"""A few hundred seeded calls of benchmarks/fuzz.py over the parts of the API whose input
+checks this suite guards (robots and their files, tasks, friction models, sensors,
+defaults): no foreign exception, no silent NaN, no wrong result, no
+hang and no crash. The full run (20,000 calls) is ``benchmarks/fuzz.py --calls 20000``."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+import opfric
+
+GUARDED = ["load", "robot", "tasks", "friction", "sensors", "defaults"]
+FAILURES = ("foreign", "nonfinite", "wrong", "hang", "crash")
+
+
+@pytest.fixture(scope="module")
+def fuzz() -> ModuleType:
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz.py"
+    spec = importlib.util.spec_from_file_location("opfric_fuzz", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_fuzz_classifies_outcomes(fuzz):
+    ns = {"opfric": opfric, "nan": float("nan")}
+    assert fuzz.run_call("1 + 1", ns, invalid=False)["outcome"] == "ok"
+    assert fuzz.run_call("1 + 1", ns, invalid=True)["outcome"] == "wrong"
+    assert fuzz.run_call("[1.0, nan]", ns, invalid=False)["outcome"] == "nonfinite"
+    refused = fuzz.run_call("opfric.load_robot('no_such_arm')", ns, invalid=True)
+    assert refused == {"outcome": "opfric_error", "type": "RobotNotFoundError"}
+    foreign = fuzz.run_call("int('x')", ns, invalid=True)
+    assert (foreign["outcome"], foreign["type"]) == ("foreign", "ValueError")
+
+
+def test_the_fuzz_is_seeded(fuzz):
+    assert fuzz.generate(50, 7, GUARDED) == fuzz.generate(50, 7, GUARDED)
+    assert fuzz.generate(50, 7, GUARDED) != fuzz.generate(50, 8, GUARDED)
+
+
+def test_fuzzed_calls_of_the_guarded_families_fail_only_with_opfric_errors(fuzz):
+    summary = fuzz.fuzz(300, 20261215, families=GUARDED, timeout=60.0, progress=False)
+    counts = summary["counts"]
+    found = {outcome: counts[outcome] for outcome in FAILURES if counts[outcome]}
+    assert not found, json.dumps(summary["failures"][:10], indent=1)
+    # the calls ran: many were valid, many were refused as they should be
+    assert counts["ok"] > 30
+    assert counts["opfric_error"] > 100
