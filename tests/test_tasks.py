@@ -12,7 +12,6 @@ from opfric.exceptions import (
     GainError,
     InverseKinematicsError,
     KinematicSingularityError,
-    NonFiniteError,
     RedundantRobotError,
     RepresentationSingularityError,
     ShapeError,
@@ -220,13 +219,13 @@ def test_rotvec_output_is_relative_to_the_reference(ur5, rng):
 
 
 def test_rotvec_options_are_checked(ur5):
-    with pytest.raises(GainError, match=r"reference must be a rotation matrix \(R' R = I\)"):
+    with pytest.raises(GainError, match=r"reference must be a 3 x 3 rotation matrix \(R' R = I\)"):
         opfric.PoseTask(ur5, orientation="rotvec", reference=np.ones((3, 3)))
     with pytest.raises(opfric.exceptions.InvalidInputError, match="reference= is for"):
         opfric.PoseTask(ur5, orientation="rpy", reference=np.eye(3))
     with pytest.raises(ShapeError, match=r"reference has shape \(2, 2\); expected \(3, 3\)"):
         opfric.PoseTask(ur5, orientation="rotvec", reference=np.eye(2))
-    with pytest.raises(NonFiniteError, match="reference must be finite"):
+    with pytest.raises(GainError, match=r"reference must be a 3 x 3 rotation matrix \(R' R"):
         opfric.PoseTask(ur5, orientation="rotvec", reference=np.full((3, 3), np.nan))
     with pytest.raises(WrongTypeError, match="reference must be a 3 x 3 rotation matrix"):
         opfric.PoseTask(ur5, orientation="rotvec", reference="eye")

@@ -15,7 +15,6 @@ from ..exceptions import (
     ChoiceError,
     GainError,
     InvalidInputError,
-    NonFiniteError,
     RepresentationSingularityError,
     ShapeError,
 )
@@ -94,10 +93,8 @@ def _rotation(name: str, value: object) -> FloatArray:
     R = real_array(name, value, "a 3 x 3 rotation matrix")
     if R.shape != (3, 3):
         raise ShapeError(name, R.shape, "(3, 3), a rotation matrix")
-    if not np.all(np.isfinite(R)):
-        raise NonFiniteError(name, R.tolist())
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
-        raise GainError(name, R.tolist(), "a rotation matrix (R' R = I)")
+    if not (np.all(np.isfinite(R)) and np.allclose(R.T @ R, np.eye(3), atol=1e-9)):
+        raise GainError(name, R.tolist(), "a 3 x 3 rotation matrix (R' R = I)")
     if np.linalg.det(R) < 0:
         raise GainError(name, R.tolist(), "a proper rotation (determinant +1), not a reflection")
     return R
