@@ -114,7 +114,7 @@ def chain_urdf(n: int, *, tweak: str = "chain", seed: int = 0) -> str:
             ixx, iyy, izz = 0.01, 0.01, 0.05
         if tweak == "zero_mass":
             mass, ixx, iyy, izz = 0.0, 0.0, 0.0, 0.0
-        if i == 2 and tweak == "nan_origin":
+        if i == n and tweak == "nan_origin":
             origin = "nan 0 0.2"
         if tweak == "prismatic" and i % 2 == 0:
             kind = "prismatic"
@@ -512,7 +512,8 @@ def chk_angles(robot: Any, angles: Any) -> Any:
     if robot.nq == robot.nv:  # no continuous joint: no wrapping
         same = np.allclose(back, given, rtol=1e-12, atol=1e-12)
     else:
-        same = np.allclose(np.angle(np.exp(1j * (back - given))), 0.0, atol=1e-9)
+        resolution = 1e-9 + 8 * np.finfo(float).eps * float(np.abs(given).max())
+        same = np.allclose(np.angle(np.exp(1j * (back - given))), 0.0, atol=resolution)
     if not same:
         raise WrongResult("angles_from_q(q_from_angles(a)) != a")
     return back
@@ -1363,13 +1364,16 @@ EXTREMES = (1e300, 1e-300, 1e200, 1e-10, 1e12, 5e-324)
 def fam_friction(g: Gen) -> Call:
     """Friction constructors, then their maths over random held speeds."""
     n = int(g.r.integers(1, 7))
-    n_joints = g.count(1, 6, optional=True) if g.chance(0.2) else None
+    n_joints = None
+    if g.chance(0.2):  # mostly the vectors' own length; otherwise anything
+        count = g.count(1, 6, optional=True)
+        n_joints = Arg(str(n), True) if g.chance(0.6) else Arg(count.code, count.valid and None)
 
     def par(lo: float, hi: float, sign: str) -> Arg:
         if g.chance(0.15):  # extreme but finite: the maths must stay finite, or refuse it
             return Arg(_num(g.pick(EXTREMES)), None)
-        # vectors set the number of joints: a length is judged only against n_joints
-        return g.vector(n, lo, hi, sign=sign, free_length=n_joints is None)
+        # vectors set the number of joints: a length is judged only against n_joints = n
+        return g.vector(n, lo, hi, sign=sign, free_length=n_joints is None or not n_joints.valid)
 
     k = g.r.random()
     if k < 0.2:
@@ -1707,6 +1711,8 @@ def fam_simulate(g: Gen) -> Call:
         elif field in ("v0", "z0"):
             scale = 3 if field == "v0" else 1e-3
             kw[field] = g.vector(2, -scale, scale, scalar_ok=False, optional=True)
+            if field == "z0" and "Viscous" in kw["friction"].code:  # no state: (0,) is right
+                kw[field] = Arg(kw[field].code, None if kw[field].valid is False else False)
         elif field == "substeps":
             kw["substeps"] = g.count(1, 8)
         elif field == "integrator":

@@ -41,8 +41,6 @@ from .exceptions import (
 if TYPE_CHECKING:
     from .friction import ViscousCoulombFriction
 
-__all__ = ["MAX_JOINTS", "DynamicsTerms", "FrameTerms", "Robot", "load_robot"]
-
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # the hot path's Pinocchio functions, looked up once
 _jacobians_time_variation = pin.computeJointJacobiansTimeVariation
@@ -188,7 +186,7 @@ def _folders(value: Any) -> list[str]:
     return [os.fspath(p) for p in folders]
 
 
-def lock_spec(locked_joints: Any) -> dict[str, float | None]:
+def _lock_spec(locked_joints: Any) -> dict[str, float | None]:
     """``locked_joints`` as ``{name: position or None}``, checked.
 
     One string is one joint name (``"elbow"``, not five letters); a mapping gives each
@@ -367,7 +365,7 @@ class Robot:
             raise URDFError(str(urdf), "no such file")
         if tip is not None and not isinstance(tip, str):
             raise WrongTypeError("tip", tip, "frame name (str) or None")
-        locks = lock_spec(locked_joints)
+        locks = _lock_spec(locked_joints)
         limit = integer("max_joints", max_joints, minimum=1)
         check_urdf(path, max_joints=limit)
         try:

@@ -126,9 +126,8 @@ class Task(ABC):
 
     def jacobian_dot(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """dJ/dt at (q, v), shape (dim, nv): ``d2y/dt2 = J qdd + Jdot v``."""
-        jdot = self.state(q, v).jacobian_dot
-        if jdot is None:  # pragma: no cover - frame_terms with v always has dJ
-            raise RuntimeError("no Jacobian time variation computed")
+        jdot = self.state(q, self.robot.check_v(v)).jacobian_dot
+        assert jdot is not None  # frame_terms with a velocity always computes dJ/dt
         return jdot
 
     def check(self, q: ArrayLike) -> TaskState:
@@ -180,9 +179,11 @@ class Task(ABC):
             InverseKinematicsError: no convergence to ``tol`` (the target may be
                 unreachable, or, for roll-pitch-yaw, near the representation singularity
                 the message names); it carries the last iterate.
+            GainError: ``tol`` is not a positive number, or ``max_iterations`` not an
+                integer in [1, 10^6].
         """
         tol = positive_scalar("tol", tol)
-        max_iterations = integer("max_iterations", max_iterations, minimum=1)
+        max_iterations = integer("max_iterations", max_iterations, minimum=1, maximum=10**6)
         target = self.check_output(y)
         q = self.robot.neutral() if q_guess is None else self.robot.check_q(q_guess, "q_guess")
         damping = 1e-6
