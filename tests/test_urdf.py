@@ -158,3 +158,15 @@ def test_urdf_dynamics_given_for_some_joints_only(tmp_path):
     dahl, plain = default_friction(robot), default_friction(without)
     np.testing.assert_allclose(dahl.fc, [plain.fc[0], 0.4])  # joint 1: from its effort limit
     np.testing.assert_allclose(dahl.fv, [plain.fv[0], 0.1])
+
+
+def test_a_joint_of_several_coordinates_is_locked_only_at_its_neutral(tmp_path):
+    planar = chain(2, joint={1: '<parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'})
+    path = write(tmp_path, planar.replace('name="j1" type="revolute"', 'name="j1" type="planar"'))
+    with pytest.raises(
+        opfric.exceptions.UnsupportedJointError, match="'j1' \\(JointModelPlanar\\)"
+    ):
+        opfric.load_robot(path)
+    assert opfric.load_robot(path, locked_joints=["j1"]).nv == 1
+    with pytest.raises(opfric.exceptions.ShapeError, match=r"a JointModelPlanar joint has 4"):
+        opfric.load_robot(path, locked_joints={"j1": 0.3})

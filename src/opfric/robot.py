@@ -688,6 +688,11 @@ def _locked_configuration(model: pin.Model, locks: Mapping[str, float | None]) -
         joint = model.joints[model.getJointId(jname)]
         if value is None:
             continue
+        if joint.nv != 1:
+            raise ShapeError(
+                f"locked_joints[{jname!r}]", (), f"None: a {joint.shortname()} joint has "
+                f"{joint.nq} coordinates and is locked at its neutral configuration",
+            )  # fmt: skip
         if joint.nq == 2:  # continuous: the angle as (cos, sin)
             q_ref[joint.idx_q : joint.idx_q + 2] = math.cos(value), math.sin(value)
             continue
