@@ -23,8 +23,8 @@ def _show(value: Any, *, limit: int = 200) -> str:
     """``repr(value)``, shortened: a message stays readable whatever the user passed."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
         return f"an integer of {len(str(abs(value)))} digits"
-    if isinstance(value, str | bytes) and len(value) > limit // 2:
-        return f"{value[: limit // 4]!r}... ({len(value)} characters)"
+    if isinstance(value, str | bytes) and len(value) > limit:
+        return f"{value[: limit // 2]!r}... ({len(value)} characters)"
     try:
         text = repr(value)
     except Exception:  # a broken __repr__ of a user's object
@@ -153,7 +153,7 @@ class URDFError(OpfricError):
     def __init__(self, path: str, reason: str) -> None:
         self.path = path
         self.reason = reason
-        super().__init__(f"cannot load robot description {_show(path)}: {reason}")
+        super().__init__(f"cannot load robot description {_show(path, limit=1000)}: {reason}")
 
 
 class FrameNotFoundError(OpfricError, LookupError):
