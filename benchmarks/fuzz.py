@@ -1711,8 +1711,9 @@ def fam_simulate(g: Gen) -> Call:
         elif field in ("v0", "z0"):
             scale = 3 if field == "v0" else 1e-3
             kw[field] = g.vector(2, -scale, scale, scalar_ok=False, optional=True)
-            if field == "z0" and "Viscous" in kw["friction"].code:  # no state: (0,) is right
-                kw[field] = Arg(kw[field].code, None if kw[field].valid is False else False)
+            z0 = kw[field]
+            if field == "z0" and "Viscous" in kw["friction"].code and z0.code != "None":
+                kw[field] = Arg(z0.code, None if z0.valid is False else False)  # no state
         elif field == "substeps":
             kw["substeps"] = g.count(1, 8)
         elif field == "integrator":
