@@ -1795,7 +1795,7 @@ def fam_trajectory(g: Gen) -> Call:
             arg = g.pick((
                 g.junk(), Arg(f"{column}[:-1]", False), Arg(f"{column}[0]", False),
                 Arg(f"{column} * nan", False if name != "saturated" else None),
-                Arg(f"{column}.T", False),
+                Arg(f"{column}.T", name == "t"),  # t is 1-D: .T is t
             ))  # fmt: skip
             fields[name] = arg.code
             bad.append(arg)
