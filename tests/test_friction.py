@@ -551,3 +551,28 @@ def test_bad_n_joints() -> None:
             DahlFriction(1.0, 1.0, 1.0, n_joints=bad)
     with pytest.raises(ShapeError, match=r"fc has shape \(2,\); expected a scalar or \(3,\)"):
         DahlFriction(1.0, [1.0, 2.0], 1.0, n_joints=3)
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        DahlFriction(1e12, 1e-12, 1e12),  # the stiffest, weakest bristles allowed
+        DahlFriction(1e-12, 1e12, 0.0),  # the softest, strongest
+        LuGreFriction(1e12, 1e12, 1e12, 1e-12, 1e12, 1e-12),
+        LuGreFriction(1e-12, 0.0, 0.0, 1e-12, 1e-12, 1e12),
+    ],
+    ids=["dahl-stiff", "dahl-soft", "lugre-stiff", "lugre-soft"],
+)
+def test_the_parameter_range_keeps_every_step_finite(model: FrictionModel) -> None:
+    """At the corners of [PARAMETER_MIN, PARAMETER_MAX] (where DahlFriction(1e300, 1e-10, 0)
+    used to step to NaN at rest), the exact update stays finite and within its bound."""
+    bound = model.presliding_length  # type: ignore[attr-defined]
+    z = model.initial_state()
+    for h in (0.0, 1e-7, 1e-3, 1.0):
+        for speed in (0.0, 1e-6, -1e-6, 1e6, -1e6):
+            v = np.array([speed])
+            z_next = model.step(z, v, h)
+            assert np.all(np.isfinite(z_next))
+            assert np.all(np.abs(z_next) <= np.maximum(np.abs(z), bound) * (1 + 1e-12))
+            assert np.all(np.isfinite(model.force(z_next, v)))
+            z = z_next
