@@ -26,6 +26,10 @@ calls. Each call ends as one of:
 
 The worker's address space is limited (``--memory-gib``), so that a runaway allocation
 is a ``MemoryError`` (a foreign exception) instead of the machine's out-of-memory killer.
+
+``fuzz_before.json`` and ``fuzz_after.json`` beside this script are the summaries of
+``--calls 20000 --seed 0`` with this script on the code before and after the input checks
+of issue 10 (commits 2290d92 and 5675fe8).
 """
 
 from __future__ import annotations
