@@ -28,8 +28,8 @@ The worker's address space is limited (``--memory-gib``), so that a runaway allo
 is a ``MemoryError`` (a foreign exception) instead of the machine's out-of-memory killer.
 
 ``fuzz_before.json`` and ``fuzz_after.json`` beside this script are the summaries of
-``--calls 20000 --seed 0`` with this script on the code before and after the input checks
-of issue 10 (commits 2290d92 and 5675fe8).
+``--calls 20000 --seed 0`` with this script, on main at 2290d92 (before the input checks of
+issue 10) and on the branch that adds them, rebased on main at 90fe11b.
 """
 
 from __future__ import annotations
