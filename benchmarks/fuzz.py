@@ -29,7 +29,7 @@ is a ``MemoryError`` (a foreign exception) instead of the machine's out-of-memor
 
 ``fuzz_before.json`` and ``fuzz_after.json`` beside this script are the summaries of
 ``--calls 20000 --seed 0`` with this script, on main at 2290d92 (before the input checks of
-issue 10) and on the branch that adds them, rebased on main at 90fe11b.
+issue 10) and on the branch that adds them, rebased on main at f78b4e2.
 """
 
 from __future__ import annotations
