@@ -1792,17 +1792,17 @@ def fam_trajectory(g: Gen) -> Call:
         return _call("trajectory", f"use_traj(Trajectory.load({path.code}))", path)
     if k < 0.6:
         fields = {f: f"traj_small.{f}" for f in TRAJ_FIELDS}
-        bad: list[Arg] = []
+        replaced: dict[str, Arg] = {}
         for _ in range(int(g.r.integers(1, 3))):
             name = g.pick(TRAJ_FIELDS)
             column = f"traj_small.{name}"
-            arg = g.pick((
+            replaced[name] = g.pick((
                 g.junk(), Arg(f"{column}[:-1]", False), Arg(f"{column}[0]", False),
                 Arg(f"{column} * nan", False if name != "saturated" else None),
                 Arg(f"{column}.T", name == "t"),  # t is 1-D: .T is t
             ))  # fmt: skip
-            fields[name] = arg.code
-            bad.append(arg)
+            fields[name] = replaced[name].code
+        bad = list(replaced.values())  # a field replaced twice keeps its last value
         parts = [f"{key}={value}" for key, value in fields.items()]
         if g.chance(0.3):
             bad.append(g.pick(SETTINGS))
