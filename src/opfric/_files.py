@@ -46,9 +46,13 @@ def check_output_path(path: str | Path, *, what: str = "output") -> Path:
     p = Path(path)
     if p.name in ("", ".", ".."):
         raise OutputPathError(str(path), f"the {what} path names no file")
-    if p.is_dir():
+    try:
+        mode = p.stat().st_mode if p.exists() else None
+    except OSError as exc:  # a name too long for the file system, a loop of links, ...
+        raise OutputPathError(str(path), f"unusable path: {exc.strerror or exc}") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise OutputPathError(str(path), f"the {what} path is a folder; give a file name")
-    if p.exists() and not p.is_file():
+    if mode is not None and not stat.S_ISREG(mode):
         # a device (/dev/full), a pipe or a socket: renaming onto it would replace it
         raise OutputPathError(
             str(path), f"it is not a regular file (a device or a pipe); give a file for the {what}"

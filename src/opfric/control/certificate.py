@@ -58,7 +58,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, positive_per_joint, positive_scalar
-from ..exceptions import InvalidInputError, WrongTypeError
+from ..exceptions import GainError, InvalidInputError, WrongTypeError
 from ..friction.dahl import DahlFriction
 from ..friction.lugre import LuGreFriction
 from ..robot import Robot
@@ -157,6 +157,10 @@ def observer_gains_for_rate(
     s0 = positive_per_joint("sigma0", sigma0, robot.nv)
     m_inv_diag = np.diag(np.linalg.inv(robot.mass_matrix(q)))
     gains: FloatArray = rate / (m_inv_diag * s0)
+    if not np.all(np.isfinite(gains) & (gains > 0)):
+        raise GainError(
+            "rate", rate, f"a rate giving finite positive gains (got k0 = {gains.tolist()})"
+        )
     return gains
 
 

@@ -61,7 +61,7 @@ class DahlObserver(Compensation):
     ) -> None:
         if not isinstance(dahl, DahlFriction):
             raise WrongTypeError("dahl", dahl, "DahlFriction")
-        if method not in OBSERVER_METHODS:
+        if not isinstance(method, str) or method not in OBSERVER_METHODS:
             raise ChoiceError("method", method, OBSERVER_METHODS)
         n = dahl.n_joints
         self._dahl = dahl

@@ -33,7 +33,10 @@ def positive_number(name: str, value: Any) -> float:
     """A finite real number > 0; a bool, a string or NaN is refused."""
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
         raise GainError(name, value, "a positive number (a float or an int, not a bool)")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond float range, e.g. 10**400
+        raise GainError(name, value, "a finite positive number") from None
     if not math.isfinite(x):
         raise GainError(name, value, "a finite positive number")
     if x <= 0:
