@@ -29,6 +29,7 @@ from .friction import (
     ViscousCoulombFriction,
     ViscousFriction,
 )
+from .identify import FrictionLog, identify_friction, load_friction
 from .references import MinimumJerk, Waypoints
 from .robot import Robot, load_robot
 from .sim import EncoderSensor, IdealSensor, Metrics, Sensor, Trajectory, simulate
@@ -40,6 +41,7 @@ __all__ = [
     "DahlFriction",
     "DahlObserver",
     "EncoderSensor",
+    "FrictionLog",
     "FrictionModel",
     "IdealSensor",
     "LuGreFriction",
@@ -64,6 +66,8 @@ __all__ = [
     "Waypoints",
     "certificate",
     "design_controller",
+    "identify_friction",
+    "load_friction",
     "load_robot",
     "simulate",
 ]

@@ -36,6 +36,7 @@ import numpy as np
 
 from ._files import check_output_path
 from .design.commands import register as register_design
+from .identify.commands import register as register_identification
 from .exceptions import (
     FrameNotFoundError,
     InvalidInputError,
@@ -566,6 +567,7 @@ REGISTRARS: tuple[Registrar, ...] = (
     _register_bench,
     _register_study,
     register_design,
+    register_identification,  # excite, identify
 )
 
 

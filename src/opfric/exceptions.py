@@ -408,6 +408,32 @@ class ClusterError(OpfricError):
     """A Dask cluster cannot be started or reached, or lost the work it was given."""
 
 
+# --- identification ---------------------------------------------------------------------
+
+
+class FrictionLogError(OpfricError, ValueError):
+    """A friction log (CSV or trajectory) is missing, malformed, or cannot support a fit:
+    the message names the column, row or joint, and what the fit needs."""
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"friction log {source!r}: {reason}")
+
+
+class IdentificationError(OpfricError):
+    """A friction fit cannot be made from the data (the message says what is missing)."""
+
+
+class FrictionFileError(OpfricError):
+    """A friction file is missing, corrupt, or not one opfric wrote."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot read friction file {path!r}: {reason}")
+
+
 # --- warnings -----------------------------------------------------------------------------
 
 

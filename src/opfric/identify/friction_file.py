@@ -1,0 +1,165 @@
+"""Friction files: the identified model, in TOML, for the controller (or a plant) to load.
+
+    format = "opfric.friction"        # optional in a hand-written file
+    version = 1                       # optional
+    model = "dahl"                    # a name of opfric.identify.models.FIT_MODELS
+    joints = ["shoulder", "elbow"]    # as in the URDF
+
+    [parameters]                      # one value per joint, in the order of `joints`
+    sigma0 = [1500.0, 500.0]          # [N m/rad]
+    fc = [1.5, 0.5]                   # [N m]
+    fv = [0.5, 0.1]                   # [N m s/rad]
+
+    [stderr]                          # written by `opfric identify`, not read
+    ...
+
+:func:`load_friction` returns the model (:class:`~opfric.DahlFriction`, ...); with
+``robot=`` it puts the joints in the robot's order (the file may hold more: locked
+joints). Every defect is a :class:`~opfric.exceptions.FrictionFileError` naming it.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .._toml import write_toml
+from ..exceptions import FrictionFileError, OpfricError
+from ..friction import FrictionModel
+from ..robot import Robot
+from .models import FIT_MODELS, UNITS, fit_model
+
+if TYPE_CHECKING:
+    from .fit import FrictionFit
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "load_friction", "save_friction"]
+
+FORMAT = "opfric.friction"
+FORMAT_VERSION = 1
+
+
+def _plain(values: Any) -> list[float]:
+    return [float(v) for v in np.asarray(values, dtype=float)]
+
+
+def save_friction(path: str | Path, fit: FrictionFit) -> Path:
+    """Write ``fit`` to ``path`` (TOML, atomically); returns the path."""
+    spec = fit_model(fit.model)
+    data: dict[str, Any] = {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "model": fit.model,
+        "joints": list(fit.joint_names),
+        "parameters": {k: _plain(v) for k, v in fit.parameters.items()},
+        "stderr": {k: _plain(v) for k, v in fit.stderr.items()},
+        "identifiable": {k: [bool(b) for b in v] for k, v in fit.identifiable.items()},
+        "fit": {
+            "robot": fit.robot,
+            "log": fit.source,
+            "residual_rms": _plain(fit.residual_rms),
+            "noise_floor": _plain(fit.noise_floor),
+            "samples_used": [int(s) for s in fit.samples_used],
+            "window": int(fit.data.filter.window),
+            "notes": list(fit.notes),
+        },
+    }
+    units = ", ".join(f"{p} [{UNITS[p]}]" for p in spec.parameters)
+    header = (
+        f"opfric friction file: {spec.label}\n"
+        f"identified from {fit.source} on robot {fit.robot!r}; units: {units}\n"
+        "load with opfric.load_friction(path) or opfric simulate --friction-file"
+    )
+    return write_toml(path, data, header=header, what="friction file")
+
+
+def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionModel:
+    """The friction model of a friction file (module docstring).
+
+    Args:
+        path: the file.
+        robot: if given, the parameters are taken in ``robot.joint_names`` order.
+
+    Raises:
+        FrictionFileError: no such file, not TOML, not a friction file, an unknown model,
+            a missing or malformed parameter, a value the model refuses, or (with
+            ``robot``) a joint of the robot the file does not have.
+    """
+    p = Path(path)
+    where = str(p)
+    if not p.is_file():
+        raise FrictionFileError(where, "no such file")
+    try:
+        with p.open("rb") as f:
+            doc = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise FrictionFileError(where, f"not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FrictionFileError(where, f"cannot read it: {exc}") from None
+    if doc.get("format", FORMAT) != FORMAT:
+        raise FrictionFileError(where, f"format {doc.get('format')!r}; expected {FORMAT!r}")
+    if doc.get("version", FORMAT_VERSION) != FORMAT_VERSION:
+        raise FrictionFileError(
+            where, f"version {doc.get('version')!r}; this opfric reads {FORMAT_VERSION}"
+        )
+    model = doc.get("model")
+    if not isinstance(model, str) or model not in FIT_MODELS:
+        raise FrictionFileError(
+            where, f"model {model!r}; expected one of {sorted(FIT_MODELS)} (key 'model')"
+        )
+    joints = doc.get("joints")
+    if (
+        not isinstance(joints, list)
+        or not joints
+        or not all(isinstance(j, str) and j for j in joints)
+        or len(set(joints)) != len(joints)
+    ):
+        raise FrictionFileError(
+            where, f"'joints' must be a list of distinct joint names; got {joints!r}"
+        )
+    table = doc.get("parameters")
+    if not isinstance(table, dict):
+        raise FrictionFileError(where, "no [parameters] table")
+    spec = FIT_MODELS[model]
+    params: dict[str, np.ndarray] = {}
+    for name in spec.parameters:
+        values = table.get(name)
+        if values is None:
+            raise FrictionFileError(
+                where, f"model {model!r} needs parameters {list(spec.parameters)}; "
+                f"{name!r} is missing from [parameters]"
+            )  # fmt: skip
+        if (
+            not isinstance(values, list)
+            or len(values) != len(joints)
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+        ):
+            raise FrictionFileError(
+                where, f"parameters.{name} must be {len(joints)} numbers (one per joint); "
+                f"got {values!r}"
+            )  # fmt: skip
+        if not all(math.isfinite(float(v)) for v in values):
+            raise FrictionFileError(where, f"parameters.{name} = {values}: finite values only")
+        params[name] = np.array(values, dtype=float)
+    unknown = sorted(set(table) - set(spec.parameters))
+    if unknown:
+        raise FrictionFileError(
+            where, f"[parameters] has {unknown}, which model {model!r} does not take "
+            f"(it takes {list(spec.parameters)})"
+        )  # fmt: skip
+    if robot is not None:
+        missing = [j for j in robot.joint_names if j not in joints]
+        if missing:
+            raise FrictionFileError(
+                where, f"no parameters for joints {missing} of robot {robot.name!r}; the file "
+                f"has {joints}"
+            )  # fmt: skip
+        order = [joints.index(j) for j in robot.joint_names]
+        params = {k: v[order] for k, v in params.items()}
+    try:
+        return spec.build(params)
+    except OpfricError as exc:
+        raise FrictionFileError(where, str(exc)) from None
