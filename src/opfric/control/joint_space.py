@@ -71,15 +71,15 @@ class JointReference:
         self.angles = _matrix("angles", angles, n)
         nv = self.angles.shape[1]
         self.rates = _matrix("rates", rates, n, nv)
-        if accelerations is None:
-            accelerations = np.gradient(self.rates, self.t, axis=0) if n > 1 else self.rates * 0
-        self.accelerations = _matrix("accelerations", accelerations, n, nv)
         if n > 1 and not np.all(np.diff(self.t) > 0):
             k = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
             raise InvalidInputError(
                 f"reference times must increase: t[{k + 1}] = {self.t[k + 1]} after "
                 f"t[{k}] = {self.t[k]}"
             )
+        if accelerations is None:
+            accelerations = np.gradient(self.rates, self.t, axis=0) if n > 1 else self.rates * 0
+        self.accelerations = _matrix("accelerations", accelerations, n, nv)
         names = joint_names if joint_names is not None else [f"joint{i + 1}" for i in range(nv)]
         if len(names) != nv:
             raise ShapeError("joint_names", (len(names),), f"({nv},), one per column")
