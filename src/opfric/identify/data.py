@@ -10,9 +10,11 @@ see, so the friction state with which motion resumes is a free parameter of the 
 
 Torque timing. ``"held"`` (default): row ``k``'s torque is the one applied from ``t_k``
 until the next sample, the zero-order hold of a digital controller (opfric's own logs,
-and most logs of commanded torque); the torque acting around ``t_k`` is then
-``(tau_{k-1} + tau_k) / 2``, and the fit uses that. ``"sampled"``: the torque was
-measured at ``t_k`` (a torque sensor); used as it is.
+and most logs of commanded torque). ``"sampled"``: the torque was measured at ``t_k``
+(a torque sensor). The two see the sampling's hat differently
+(:mod:`opfric.identify.differentiate`); on a simulated log, taking held torques as
+sampled shifts them by half a sample and biases the light elbow of the Pelican's ``fv``
+by about 8 %.
 """
 
 from __future__ import annotations
@@ -26,7 +28,10 @@ from .._validation import FloatArray
 from ..exceptions import ChoiceError, FrictionLogError
 from ..robot import Robot
 from .differentiate import (
+    HELD,
+    MAX_WINDOW,
     MIN_WINDOW,
+    SAMPLED,
     SmoothingFilter,
     choose_window,
     noise_level,
@@ -57,7 +62,9 @@ class FrictionData:
         joint_names: the joints (the robot's order).
         t: sample times [s], uniform, shape (N,).
         angles: measured joint angles [rad] (continuous joints unwrapped), (N, n).
-        rates: smoothed joint rates [rad/s], (N, n).
+        rates: smoothed joint rates [rad/s] (the local cubic's slope), (N, n).
+        viscous: the rates through the filter, the regressor of viscous friction
+            [rad/s], (N, n).
         friction: measured friction torque through the filter [N m], (N, n).
         used: samples the fit uses (the filter's edges left out), (N,) bool.
         index: the samples the fit compares: every :data:`DECIMATION`-th of a window
@@ -77,6 +84,7 @@ class FrictionData:
     t: FloatArray
     angles: FloatArray
     rates: FloatArray
+    viscous: FloatArray
     friction: FloatArray
     used: np.ndarray
     index: np.ndarray
@@ -168,11 +176,10 @@ def prepare(
     t = uniform.t
     angles = _unwrap_continuous(robot, uniform.q[:, cols])
     tau = uniform.tau[:, cols]
-    if torque_timing == "held":
-        tau = np.vstack((tau[:1], 0.5 * (tau[1:] + tau[:-1])))
+    hat = HELD if torque_timing == "held" else SAMPLED
     n_samples = t.shape[0]
     period = uniform.period
-    longest = min(201, (n_samples // 10) | 1)
+    longest = min(MAX_WINDOW, (n_samples // 10) | 1)
     if longest < MIN_WINDOW:
         raise FrictionLogError(
             log.source, f"{n_samples} samples are too few: the fit needs at least "
@@ -180,18 +187,10 @@ def prepare(
         )  # fmt: skip
     step = np.array([resolution(angles[:, j]) for j in range(robot.nv)])
     sigma_q = np.maximum(step / np.sqrt(12.0), noise_level(angles))
-    sigma_tau = noise_level(uniform.tau[:, cols])  # of the torque as logged
-    hold = (0.5, 0.5) if torque_timing == "held" else (1.0,)
-    typical = np.median(angles, axis=0)
-    q_typical = robot.q_from_angles(typical)
-    mass = robot.mass_matrix(q_typical)
-    short = SmoothingFilter(MIN_WINDOW, period)  # the accelerations of the rigid body
-    accel = short.coefficients(2)
+    sigma_tau = noise_level(tau)
+    mass = robot.mass_matrix(robot.q_from_angles(np.median(angles, axis=0)))
     if window is None:
-        window = choose_window(
-            sigma_q, sigma_tau, mass, period, max_window=longest, torque_prefilter=hold,
-            angle_prefilter=accel,
-        )  # fmt: skip
+        window = choose_window(sigma_q, sigma_tau, mass, period, max_window=longest, torque_hat=hat)
     elif window % 2 == 0 or not MIN_WINDOW <= window <= longest:
         raise FrictionLogError(
             log.source, f"window {window} must be odd and within [{MIN_WINDOW}, {longest}]"
@@ -200,16 +199,18 @@ def prepare(
     rates = filt.derivative(angles, 1)
     for j, name in enumerate(robot.joint_names):
         _check_motion(name, angles[:, j], rates[:, j], float(step[j]), log.source)
-    rigid = inverse_dynamics(
-        robot, short.smooth(angles), short.derivative(angles, 1), short.derivative(angles, 2)
-    )
-    friction = filt.smooth(tau - rigid)
+    # the rigid body: inertia with the filter's acceleration, the rest through g * B
+    central = np.gradient(angles, period, axis=0)  # [rad/s], noisy; the filter smooths it
+    smooth_angles = filt.derivative(angles, 0)
+    inertia = inverse_dynamics(robot, smooth_angles, 0 * rates, filt.derivative(angles, 2))
+    inertia -= inverse_dynamics(robot, smooth_angles, 0 * rates, 0 * rates)  # M(q) a
+    bias = inverse_dynamics(robot, angles, central, 0 * rates)  # C(q, qd) qd + g(q)
+    friction = filt.smooth(tau, hat=hat) - inertia - filt.smooth(bias)
     used = np.zeros(n_samples, dtype=bool)
     used[filt.half : n_samples - filt.half] = True
     angle_torque = np.sqrt((mass**2) @ (sigma_q**2))
     noise_floor = np.hypot(
-        filt.noise_gain(0, prefilter=hold) * sigma_tau,
-        filt.noise_gain(0, prefilter=accel) * angle_torque,
+        filt.torque_gain(hat) * sigma_tau, filt.acceleration_gain() * angle_torque
     )
     rest_samples = max(2, round(REST_TIME / period))
     at_rest = np.column_stack(
@@ -227,6 +228,7 @@ def prepare(
         t=t,
         angles=angles,
         rates=rates,
+        viscous=filt.smooth(central),
         friction=friction,
         used=used,
         index=np.arange(filt.half, n_samples - filt.half, max(1, filt.window // DECIMATION)),

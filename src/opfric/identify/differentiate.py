@@ -1,22 +1,25 @@
-"""Zero-phase smoothing and differentiation of a log, and the choice of its window.
+"""Zero-phase differentiation of a log, one filter seen by torque and model alike.
 
 The rigid-body part of the torque needs the joint accelerations, which a quantised
 encoder gives only through a second derivative: noise amplification decides the answer.
-One Savitzky-Golay filter (a local cubic fitted by least squares over ``window``
-samples, evaluated at the centre: symmetric, so no phase shift) gives the smoothed
-angle, its first and second derivatives, and the smoothed torque. Because the *same*
-linear filter acts on the torque and on the motion, the friction torque that comes out
-is the friction torque seen through that filter; the fit passes the model's prediction
-through it too (:meth:`SmoothingFilter.smooth`), so the filter's own smoothing is not an
-error of the fit, only a loss of detail.
+A Savitzky-Golay filter (a local cubic fitted over ``window`` samples, evaluated at the
+centre: symmetric, so no phase shift) gives the acceleration ``a = h_2 * q``. Summed by
+parts, ``h_2 * q = g * (second difference of q) / dt^2`` with ``g`` a positive, bell-shaped
+kernel of unit sum (:func:`acceleration_kernel`); and the second difference of samples of
+a motion is its acceleration seen through the *hat* ``B(s) = (1 - |s|/dt)/dt`` (a
+property of sampling, not of the filter). So the acceleration the filter gives is the
+true one through ``g * B``, exactly, whatever the motion: every other torque is passed
+through the same ``g * B`` (:meth:`SmoothingFilter.smooth`), so that the friction torque
+that comes out is the true one through that filter, and the fit passes the model's
+friction through it too. ``B`` on samples of a signal held constant over each sample (a
+drive's torque command) is ``(tau_{k-1} + tau_k) / 2``; on samples of a continuous signal
+(the model's friction, gravity, Coriolis), ``(x_{k-1} + 4 x_k + x_{k+1}) / 6``.
 
 The window (:func:`choose_window`) is the shortest one for which the noise the angles'
-second derivative puts into the torque, ``||h_a|| sqrt(sum_j M_ij^2 sigma_q,j^2)``, is at
-most the noise the filtered torque keeps, ``||h_t|| sigma_tau,i``, on every joint ``i``:
-longer windows only blur the friction's transients, shorter ones let the encoder's
-quantisation dominate. ``h_a`` and ``h_t`` are the filter's coefficients composed with
-what the angles and the torque pass first (an acceleration estimate, the torque's
-alignment); ``sigma_q`` and ``sigma_tau`` are estimated from the log
+second derivative puts into the torque, ``||h_2|| sqrt(sum_j M_ij^2 sigma_q,j^2)``, is at
+most the noise the filtered torque keeps, ``||g * B|| sigma_tau,i``, on every joint
+``i``: longer windows only blur the friction's transients, shorter ones let the
+encoder's quantisation dominate. ``sigma_q`` and ``sigma_tau`` are estimated from the log
 (:func:`noise_level`, :func:`resolution`).
 """
 
@@ -26,23 +29,61 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import ArrayLike
+from scipy.ndimage import correlate1d
 from scipy.signal import savgol_coeffs, savgol_filter
 
 from .._validation import FloatArray
 
-__all__ = ["SmoothingFilter", "choose_window", "noise_level", "resolution"]
+__all__ = [
+    "HELD",
+    "SAMPLED",
+    "SmoothingFilter",
+    "acceleration_kernel",
+    "choose_window",
+    "noise_level",
+    "resolution",
+]
 
 #: the local polynomial's degree (2 would give the same smoothing and second derivative)
 ORDER = 3
 #: shortest and longest windows considered [samples]
 MIN_WINDOW, MAX_WINDOW = 11, 201
+#: the hat B on samples of a signal held over each sample, and of a continuous one
+HELD: tuple[float, ...] = (0.5, 0.5)
+SAMPLED: tuple[float, ...] = (1 / 6, 2 / 3, 1 / 6)
 _PROBE = 7  # window of the high-pass residual used to measure noise
+
+
+@lru_cache(maxsize=64)
+def _savgol(window: int, order: int, period: float) -> FloatArray:
+    """Coefficients of the ``order``-th derivative, in sample order (``k - half`` first)."""
+    h: FloatArray = savgol_coeffs(window, ORDER, order, delta=period, use="dot")
+    h.setflags(write=False)
+    return h
+
+
+@lru_cache(maxsize=64)
+def acceleration_kernel(window: int) -> FloatArray:
+    """``g`` (length ``window - 2``, unit sum) with ``h_2 = g * [1, -2, 1] / dt^2``."""
+    h2 = np.array(savgol_coeffs(window, ORDER, 2, use="dot"))
+    g = np.zeros(window - 2)
+    for i in range(window - 2):  # deconvolve [1, -2, 1]: exact, h_2 annihilates lines
+        g[i] = h2[i]
+        h2[i : i + 3] -= g[i] * np.array([1.0, -2.0, 1.0])
+    g.setflags(write=False)
+    return g
+
+
+@lru_cache(maxsize=64)
+def _kernel(window: int, hat: tuple[float, ...]) -> FloatArray:
+    k: FloatArray = np.convolve(acceleration_kernel(window), np.asarray(hat))
+    k.setflags(write=False)
+    return k
 
 
 @dataclass(frozen=True)
 class SmoothingFilter:
-    """A Savitzky-Golay filter of ``window`` (odd) samples and degree :data:`ORDER`.
+    """The Savitzky-Golay filter of ``window`` (odd) samples and its kernel ``g * B``.
 
     Attributes:
         window: samples in the window (odd).
@@ -54,50 +95,45 @@ class SmoothingFilter:
 
     @property
     def half(self) -> int:
-        """Samples on each side of the centre: the edges the fit leaves out."""
+        """Samples on each side of the centre that a filtered value depends on: the
+        edges the fit leaves out."""
         return self.window // 2
 
-    def smooth(self, x: FloatArray) -> FloatArray:
-        """The smoothed signal, along axis 0."""
-        return self.derivative(x, 0)
-
     def derivative(self, x: FloatArray, order: int) -> FloatArray:
-        """The ``order``-th derivative (0: smoothing) along axis 0, [unit / s^order]."""
+        """The local cubic's ``order``-th derivative (0: its value) along axis 0,
+        [unit / s^order]; ``order = 2`` is the acceleration ``h_2 * q``."""
         result: FloatArray = savgol_filter(
             x, self.window, ORDER, deriv=order, delta=self.period, axis=0, mode="interp"
         )
         return result
 
-    def smooth_at(self, x: FloatArray, index: np.ndarray) -> FloatArray:
-        """The smoothed columns of ``x`` (N, p) at the samples ``index`` only, (len, p).
-
-        ``index`` must keep :attr:`half` samples from both ends (no edge handling).
-        """
-        from ._kernel import correlate_at
-
-        h = _coefficients(self.window, 0, self.period)[::-1]  # (window,), in sample order
-        result: FloatArray = np.empty((index.shape[0], x.shape[1]))
-        start = np.ascontiguousarray(index - self.half, dtype=np.int64)
-        correlate_at(np.asarray(x, dtype=np.float64), h, start, result)
+    def smooth(self, x: FloatArray, *, hat: tuple[float, ...] = SAMPLED) -> FloatArray:
+        """``x`` through ``g * B`` along axis 0 (``hat``: :data:`SAMPLED` for samples of a
+        continuous signal, :data:`HELD` for a signal held over each sample, whose row ``k``
+        acts from ``t_k`` to ``t_{k+1}``)."""
+        k = _kernel(self.window, hat)
+        # an even kernel (HELD) covers one more sample before the centre than after it
+        result: FloatArray = correlate1d(x, k, axis=0, mode="nearest")
         return result
 
-    def coefficients(self, order: int) -> FloatArray:
-        """The convolution coefficients of the ``order``-th derivative [1 / s^order]."""
-        return _coefficients(self.window, order, self.period)
+    def smooth_at(self, x: FloatArray, index: np.ndarray) -> FloatArray:
+        """Columns of ``x`` (N, p) through ``g * B`` (:data:`SAMPLED`) at the samples
+        ``index`` only, (len, p); ``index`` keeps :attr:`half` samples from both ends."""
+        from ._kernel import correlate_at
 
-    def noise_gain(self, order: int, *, prefilter: ArrayLike = (1.0,)) -> float:
-        """``||h_order||``: the output noise per unit of white input noise [1 / s^order]
-        (of the filter after ``prefilter``, a short FIR such as the torque's alignment)."""
-        h = np.convolve(_coefficients(self.window, order, self.period), np.asarray(prefilter))
-        return float(np.linalg.norm(h))
+        k = _kernel(self.window, SAMPLED)
+        result: FloatArray = np.empty((index.shape[0], x.shape[1]))
+        start = np.ascontiguousarray(index - self.half, dtype=np.int64)
+        correlate_at(np.asarray(x, dtype=np.float64), k, start, result)
+        return result
 
+    def acceleration_gain(self) -> float:
+        """``||h_2||`` [1/s^2]: acceleration noise per unit of white angle noise."""
+        return float(np.linalg.norm(_savgol(self.window, 2, self.period)))
 
-@lru_cache(maxsize=64)
-def _coefficients(window: int, order: int, period: float) -> FloatArray:
-    """The filter's convolution coefficients for the ``order``-th derivative."""
-    h: FloatArray = savgol_coeffs(window, ORDER, order, delta=period)
-    h.setflags(write=False)
-    return h
+    def torque_gain(self, hat: tuple[float, ...]) -> float:
+        """``||g * B||``: filtered torque noise per unit of white torque noise."""
+        return float(np.linalg.norm(_kernel(self.window, hat)))
 
 
 def resolution(angles: FloatArray) -> float:
@@ -142,8 +178,7 @@ def choose_window(
     period: float,
     *,
     max_window: int = MAX_WINDOW,
-    torque_prefilter: tuple[float, ...] = (1.0,),
-    angle_prefilter: FloatArray | None = None,
+    torque_hat: tuple[float, ...] = HELD,
 ) -> int:
     """The shortest odd window that meets the rule of the module docstring on every joint.
 
@@ -153,9 +188,7 @@ def choose_window(
         mass_matrix: a typical M(q) of the log [kg m^2], shape (n, n).
         period: sample period [s].
         max_window: the longest window allowed (a short log caps it).
-        torque_prefilter: the FIR the torque passes before the filter (its alignment).
-        angle_prefilter: the FIR that turns angles into accelerations before the filter
-            (default: none, the filter's own second derivative).
+        torque_hat: how the torque samples see the hat (:data:`HELD` or :data:`SAMPLED`).
 
     Returns:
         The window [samples], odd, in ``[MIN_WINDOW, max_window]``.
@@ -164,12 +197,6 @@ def choose_window(
     top = max(MIN_WINDOW, max_window - (1 - max_window % 2))
     for window in range(MIN_WINDOW, top + 1, 2):
         f = SmoothingFilter(window, period)
-        torque_gain = f.noise_gain(0, prefilter=torque_prefilter)
-        angle_gain = (
-            f.noise_gain(2)
-            if angle_prefilter is None
-            else f.noise_gain(0, prefilter=angle_prefilter)
-        )
-        if np.all(angle_gain * angle_torque <= torque_gain * sigma_tau):
+        if np.all(f.acceleration_gain() * angle_torque <= f.torque_gain(torque_hat) * sigma_tau):
             return window
     return top

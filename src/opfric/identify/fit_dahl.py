@@ -55,9 +55,9 @@ def design(
     states = state_columns(w, exponent, jd.episodes)
     restarts = states[:, 1:]
     if index is None:
-        smoothed, v = jd.filter.smooth(states), jd.v
+        smoothed, v = jd.filter.smooth(states), jd.vf
     else:
-        smoothed, v = jd.filter.smooth_at(states, index), jd.v[index]
+        smoothed, v = jd.filter.smooth_at(states, index), jd.vf[index]
     X = np.column_stack((smoothed[:, 0], v, smoothed[:, 1:]))
     return X, w, restarts
 

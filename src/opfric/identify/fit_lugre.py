@@ -52,9 +52,9 @@ def _design(
     states = state_columns(s, exponent, jd.episodes)
     restarts = states[:, 1:]
     if index is None:
-        smoothed, v = jd.filter.smooth(states), jd.v
+        smoothed, v = jd.filter.smooth(states), jd.vf
     else:
-        smoothed, v = jd.filter.smooth_at(states, index), jd.v[index]
+        smoothed, v = jd.filter.smooth_at(states, index), jd.vf[index]
     return smoothed[:, 0], np.column_stack((v, smoothed[:, 1:])), s, restarts
 
 
@@ -77,7 +77,7 @@ def _stribeck_start(jd: JointData, dahl: JointEstimate) -> tuple[float, float, f
     direction = np.sign(jd.v[index])
     best = (np.inf, fc0, 1.1 * fc0, float(np.median(speeds)))
     for vs in np.geomspace(max(speeds.min(), 1e-4), speeds.max(), _VS_GRID):
-        X = np.column_stack((direction, direction * np.exp(-((speeds / vs) ** 2)), jd.v[index]))
+        X = np.column_stack((direction, direction * np.exp(-((speeds / vs) ** 2)), jd.vf[index]))
         theta, cost = solve_linear(X, jd.y[index])
         if theta[1] > 0 and theta[0] > 0 and cost < best[0]:
             best = (cost, float(theta[0]), float(theta[0] + theta[1]), float(vs))

@@ -53,7 +53,7 @@ def fit_viscous_coulomb(jd: JointData, dahl: JointEstimate) -> JointEstimate:
             "sweeps at constant speed"
         )
     direction = np.sign(dahl.state)
-    X = np.column_stack((direction[index], jd.v[index]))
+    X = np.column_stack((direction[index], jd.vf[index]))
     theta, _ = solve_linear(X, jd.y[index])
     fc, fv = float(theta[0]), float(theta[1])
     if not fc > 0:
@@ -77,7 +77,7 @@ def fit_viscous_coulomb(jd: JointData, dahl: JointEstimate) -> JointEstimate:
             f"fv: +-{stderr['fv']:.2g} N m s/rad: the sliding speeds (up to {v_top:.3g} rad/s) "
             "span too little to separate viscous from Coulomb friction"
         )
-    static = fc * np.sign(jd.v) + values["fv"] * jd.v
+    static = fc * np.sign(jd.v) + values["fv"] * jd.vf
     used = np.zeros(jd.x.shape[0], dtype=bool)
     used[index] = True
     return JointEstimate(
@@ -85,7 +85,7 @@ def fit_viscous_coulomb(jd: JointData, dahl: JointEstimate) -> JointEstimate:
         stderr=stderr,
         identifiable=identifiable,
         notes=[f"joint {jd.name!r}: {n}" for n in notes],
-        prediction=jd.filter.smooth(static),
+        prediction=fc * jd.filter.smooth(np.sign(jd.v)) + values["fv"] * jd.vf,
         state=np.zeros_like(static),
         used=used,
     )

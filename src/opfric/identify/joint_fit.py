@@ -36,6 +36,7 @@ class JointData:
         name: the joint.
         x: measured angle [rad], (N,).
         v: smoothed rate [rad/s], (N,).
+        vf: the rate through the filter, the viscous regressor [rad/s], (N,).
         y: measured friction through the filter [N m], (N,).
         used: samples the fit uses, (N,) bool.
         index: the samples the fit compares (the joint's rests left out: their friction
@@ -50,6 +51,7 @@ class JointData:
     name: str
     x: FloatArray
     v: FloatArray
+    vf: FloatArray
     y: FloatArray
     used: np.ndarray
     index: np.ndarray
@@ -66,6 +68,7 @@ def joint_data(data: FrictionData, j: int) -> JointData:
         name=data.joint_names[j],
         x=data.angles[:, j],
         v=data.rates[:, j],
+        vf=data.viscous[:, j],
         y=data.friction[:, j],
         used=data.used,
         index=data.index[~data.at_rest[data.index, j]],
