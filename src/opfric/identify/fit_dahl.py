@@ -135,8 +135,17 @@ def fit_dahl(jd: JointData) -> JointEstimate:
     at_edge = min(log_rho - lo, hi - log_rho) < 10 * best_tolerance
     if at_edge:
         identifiable["sigma0"] = False
-        edge = "shorter than two encoder steps" if i else "longer than the joint's motion"
-        notes.append(f"sigma0: the presliding range fc/sigma0 fits {edge}; sigma0 is a bound")
+        if hi - log_rho < log_rho - lo:
+            notes.append(
+                f"sigma0: the presliding range fc/sigma0 fits shorter than two encoder steps "
+                f"({math.exp(-hi):.3g} rad), the shortest the log resolves: sigma0 is only "
+                f"known to exceed {sigma0:.4g} N m/rad"
+            )
+        else:
+            notes.append(
+                f"sigma0: the presliding range fc/sigma0 fits longer than the joint's motion "
+                f"({math.exp(-lo):.3g} rad): sigma0 is only known to be below {sigma0:.4g} N m/rad"
+            )
     elif not identifiable["sigma0"]:
         notes.append(
             f"sigma0: +-{100 * stderr['sigma0'] / sigma0:.0f} %: the log has too few reversals "

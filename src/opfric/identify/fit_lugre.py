@@ -26,7 +26,7 @@ from scipy.optimize import least_squares
 
 from .._validation import FloatArray
 from ._kernel import bristle_state
-from .fit_dahl import MAX_RELATIVE_STDERR
+from .fit_dahl import MAX_RELATIVE_STDERR, rho_range
 from .fit_static import MIN_SLIDING, sliding_samples
 from .joint_fit import JointData, JointEstimate, covariance, solve_linear, state_columns
 from .uncertainty import rounding_covariance
@@ -34,6 +34,7 @@ from .uncertainty import rounding_covariance
 __all__ = ["fit_lugre"]
 
 _VS_GRID = 25
+_VS_STARTS = 6
 _STEP = 1e-3  # of the log parameters, for the Jacobian
 
 
@@ -93,9 +94,26 @@ def fit_lugre(jd: JointData, dahl: JointEstimate) -> JointEstimate:
     """
     fc0, fs0, vs0 = _stribeck_start(jd, dahl)
     rho = dahl.values["sigma0"] / dahl.values["fc"]
-    phi0 = np.array([math.log(rho * fc0), math.log(fc0), math.log(max(fs0 - fc0, 1e-3 * fc0)),
-                     math.log(vs0)])  # fmt: skip
-    result = least_squares(lambda p: _residual(jd, p), phi0, method="trf", x_scale=1.0,
+    speeds = np.abs(jd.v[jd.index])
+    v_lo = max(float(np.percentile(speeds, 1)), 1e-5)
+    v_hi = max(float(speeds.max()), 10 * v_lo)
+    lo_rho, hi_rho = rho_range(jd)
+    lower = np.array([lo_rho + math.log(fc0), math.log(0.2 * fc0), math.log(1e-4 * fc0),
+                      math.log(v_lo)])  # fmt: skip
+    upper = np.array([hi_rho + math.log(fc0), math.log(5 * fc0), math.log(5 * fc0),
+                      math.log(v_hi)])  # fmt: skip
+    # start: the Stribeck map's levels, and the best of a few Stribeck speeds for the
+    # dynamic model (the static map sees few slow samples when sweeps are short)
+    start = np.array([math.log(rho * fc0), math.log(fc0),
+                      math.log(max(fs0 - fc0, 0.05 * fc0)), math.log(vs0)])  # fmt: skip
+    candidates = [np.clip(start, lower, upper)]
+    for vs in np.geomspace(v_lo, v_hi, _VS_STARTS):
+        c = start.copy()
+        c[2], c[3] = math.log(0.3 * fc0), math.log(vs)
+        candidates.append(np.clip(c, lower, upper))
+    costs = [float(np.sum(_residual(jd, c) ** 2)) for c in candidates]
+    phi0 = candidates[int(np.argmin(costs))]
+    result = least_squares(lambda p: _residual(jd, p), phi0, method="trf", bounds=(lower, upper),
                            diff_step=_STEP, max_nfev=200)  # fmt: skip
     phi = np.asarray(result.x, dtype=float)
     sigma0, fc, fs, vs = _split(phi)
