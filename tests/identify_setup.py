@@ -70,7 +70,7 @@ class PDMultisine(TaskSpaceController):
     def __init__(self, robot: opfric.Robot, kp, kd, amplitudes, frequencies, phases, centre):
         task = JointTask(robot)
         super().__init__(
-            task, kp=kp, kv=kd, kv_size=robot.nv, compensation=None, dt=1e-3, check_margins=False
+            task, kp=kp, kv=kd, kv_space="joint", compensation=None, dt=1e-3, check_margins=False
         )
         self.a = np.asarray(amplitudes)  # (m, nv) [rad]
         self.w = 2 * np.pi * np.asarray(frequencies)  # (m,) [rad/s]
@@ -83,7 +83,7 @@ class PDMultisine(TaskSpaceController):
         super().reset(q, v, z_hat0=z_hat0)
         self._k = 0
 
-    def step(self, q, v):
+    def step(self, q, v, *, out=None):
         t = self._k * self.dt
         arg = self.w[:, None] * t + self.phi
         theta_d = self.centre + (self.a * np.sin(arg)).sum(axis=0)
@@ -91,8 +91,8 @@ class PDMultisine(TaskSpaceController):
         g = self.robot.gravity(q)
         tau = self.kp @ (theta_d - q) + self.kv @ (rate_d - v) + g
         self._k += 1
-        self._out[2] = q
-        return tau
+        self._y_row[:] = q
+        return self._result(tau, out)
 
     def check_singularity(self, q):
         pass

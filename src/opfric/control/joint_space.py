@@ -173,7 +173,7 @@ class JointSpaceController(TaskSpaceController):
     ) -> None:
         task = JointTask(robot)
         super().__init__(
-            task, kp=kp, kv=kv, kv_size=robot.nv, compensation=compensation, dt=dt,
+            task, kp=kp, kv=kv, kv_space="joint", compensation=compensation, dt=dt,
             check_margins=check_margins,
         )  # fmt: skip
         self.joint_task = task
@@ -223,8 +223,9 @@ class JointSpaceController(TaskSpaceController):
         super().reset(q, v, z_hat0=z_hat0)
         self._k = 0
 
-    def step(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """One sample of the law: the torque [N m] for measured ``(q, v)``.
+    def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
+        """One sample of the law: the torque [N m] for measured ``(q, v)`` (into ``out`` if
+        given).
 
         Inputs are not validated (the real-time path). One Pinocchio pass (RNEA gives
         ``M u + C qd + g``).
@@ -243,7 +244,7 @@ class JointSpaceController(TaskSpaceController):
         state = TaskState(theta, self._eye, None, self._eye)
         self._advance(v, u, state, error)
         self._k += 1
-        return tau
+        return self._result(tau, out)
 
     def check_singularity(self, q: FloatArray) -> None:
         """Nothing to check: joint space has no singularity."""

@@ -140,9 +140,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 def _robot_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
-    )
-    parser.add_argument(
         "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
     )
     parser.add_argument("--tip", metavar="FRAME", help="end-effector frame")
