@@ -40,7 +40,7 @@ def test_a_range_beyond_the_joint_limits_is_refused():
 def test_the_design_checks_its_numbers():
     with pytest.raises(InvalidInputError, match="speeds must be positive"):
         ExcitationDesign(speeds=(0.1, -1.0))
-    with pytest.raises(InvalidInputError, match="min_sweep = 1.0 exceeds max_sweep = 0.4"):
+    with pytest.raises(InvalidInputError, match=r"min_sweep = 1\.0 exceeds max_sweep = 0\.4"):
         ExcitationDesign(min_sweep=1.0)
 
 

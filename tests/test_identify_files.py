@@ -42,6 +42,19 @@ def test_a_hand_written_file_in_another_joint_order(tmp_path):
     np.testing.assert_array_equal(model.fv, [0.5, 0.1])
 
 
+def test_the_compact_layout_of_a_single_friction_table(tmp_path):
+    path = tmp_path / "compact.toml"
+    path.write_text(
+        "[friction]\nmodel = 'dahl'\njoints = ['shoulder', 'elbow']\n"
+        "sigma0 = [1500.0, 500.0]\nfc = [1.5, 0.5]\nfv = [0.5, 0.1]\n"
+    )
+    model = opfric.load_friction(path, robot=robot("pelican"))
+    np.testing.assert_array_equal(model.sigma0, [1500.0, 500.0])
+    path.write_text("[friction]\nmodel = 'dahl'\njoints = ['shoulder']\nfc = [1.5]\n")
+    with pytest.raises(FrictionFileError, match="'sigma0' is missing"):
+        opfric.load_friction(path)
+
+
 @pytest.mark.parametrize(
     ("text", "match"),
     [
@@ -51,16 +64,28 @@ def test_a_hand_written_file_in_another_joint_order(tmp_path):
         ('model = "coulomb"\njoints = ["a"]', "model 'coulomb'; expected one of"),
         ('model = "dahl"\njoints = ["a", "a"]', "distinct joint names"),
         ('model = "dahl"\njoints = ["a"]', r"no \[parameters\] table"),
-        ('model = "dahl"\njoints = ["a"]\n[parameters]\nfc = [1.0]\nfv = [0.1]',
-         "'sigma0' is missing"),
-        ('model = "dahl"\njoints = ["a", "b"]\n[parameters]\nsigma0 = [1.0]\nfc = [1.0, 1.0]\n'
-         "fv = [0.1, 0.1]", r"parameters.sigma0 must be 2 numbers"),
-        ('model = "dahl"\njoints = ["a"]\n[parameters]\nsigma0 = [1e3]\nfc = [-1.0]\nfv = [0.1]',
-         "fc must be positive"),
-        ('model = "dahl"\njoints = ["a"]\n[parameters]\nsigma0 = [nan]\nfc = [1.0]\nfv = [0.1]',
-         "finite values only"),
-        ('model = "viscous-coulomb"\njoints = ["a"]\n[parameters]\nfc = [1.0]\nfv = [0.1]\n'
-         "sigma0 = [3.0]", "does not take"),
+        (
+            'model = "dahl"\njoints = ["a"]\n[parameters]\nfc = [1.0]\nfv = [0.1]',
+            "'sigma0' is missing",
+        ),
+        (
+            'model = "dahl"\njoints = ["a", "b"]\n[parameters]\nsigma0 = [1.0]\nfc = [1.0, 1.0]\n'
+            "fv = [0.1, 0.1]",
+            r"parameters.sigma0 must be 2 numbers",
+        ),
+        (
+            'model = "dahl"\njoints = ["a"]\n[parameters]\nsigma0 = [1e3]\nfc = [-1.0]\nfv = [0.1]',
+            "fc must be positive",
+        ),
+        (
+            'model = "dahl"\njoints = ["a"]\n[parameters]\nsigma0 = [nan]\nfc = [1.0]\nfv = [0.1]',
+            "finite values only",
+        ),
+        (
+            'model = "viscous-coulomb"\njoints = ["a"]\n[parameters]\nfc = [1.0]\nfv = [0.1]\n'
+            "sigma0 = [3.0]",
+            "does not take",
+        ),
     ],
 )
 def test_defects_are_named(tmp_path, text, match):

@@ -27,7 +27,8 @@ def _errors(fit, truth) -> dict[str, np.ndarray]:
     out = {}
     for name in fit.parameters:
         true = truth.parameters[name]
-        out[name] = (fit.parameters[name] / true - 1.0, (fit.parameters[name] - true) / fit.stderr[name])
+        estimate = fit.parameters[name]
+        out[name] = (estimate / true - 1.0, (estimate - true) / fit.stderr[name])
     return out
 
 
@@ -146,7 +147,8 @@ def test_viscous_coulomb_fit_uses_the_sliding_samples():
     fit = identify_friction(robot("pelican"), rec.log, model="viscous-coulomb")
     assert isinstance(fit.friction, opfric.ViscousCoulombFriction)
     for name in ("fc", "fv"):
-        assert np.all(np.abs(fit.parameters[name] / rec.plant.parameters[name] - 1) < TOLERANCE[name])
+        relative = fit.parameters[name] / rec.plant.parameters[name] - 1
+        assert np.all(np.abs(relative) < TOLERANCE[name])
     # sliding samples only: fewer than the Dahl fit compares
     dahl = identify_friction(robot("pelican"), rec.log)
     assert np.all(fit.samples_used < 0.8 * dahl.samples_used)
@@ -164,7 +166,8 @@ def test_a_coarse_encoder_cannot_resolve_the_presliding():
     assert "(not identifiable)" in fit.table()
     for name in ("fc", "fv"):
         assert fit.identifiable[name].all()
-        assert np.all(np.abs(fit.parameters[name] / rec.plant.parameters[name] - 1) < TOLERANCE[name])
+        relative = fit.parameters[name] / rec.plant.parameters[name] - 1
+        assert np.all(np.abs(relative) < TOLERANCE[name])
 
 
 def test_bad_arguments_are_refused():

@@ -122,7 +122,7 @@ def test_a_joint_that_never_moves_or_never_reverses():
         prepare(robot("pelican"), FrictionLog(log.t, still, log.tau, log.joint_names))
     one_way = log.q.copy()
     one_way[:, 0] = np.linspace(0.0, 1.0, len(log))
-    with pytest.raises(FrictionLogError, match=r"joint 'shoulder' never reverses \(it moves only up"):
+    with pytest.raises(FrictionLogError, match=r"joint 'shoulder' never reverses \(it moves only"):
         prepare(robot("pelican"), FrictionLog(log.t, one_way, log.tau, log.joint_names))
 
 

@@ -36,7 +36,6 @@ import numpy as np
 
 from ._files import check_output_path
 from .design.commands import register as register_design
-from .identify.commands import register as register_identification
 from .exceptions import (
     FrameNotFoundError,
     InvalidInputError,
@@ -47,6 +46,7 @@ from .exceptions import (
     SimulationInterruptedError,
     TrajectoryFileError,
 )
+from .identify.commands import register as register_identification
 
 if TYPE_CHECKING:
     from .experiments.paper import ExperimentResult

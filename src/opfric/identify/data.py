@@ -12,9 +12,8 @@ Torque timing. ``"held"`` (default): row ``k``'s torque is the one applied from 
 until the next sample, the zero-order hold of a digital controller (opfric's own logs,
 and most logs of commanded torque). ``"sampled"``: the torque was measured at ``t_k``
 (a torque sensor). The two see the sampling's hat differently
-(:mod:`opfric.identify.differentiate`); on a simulated log, taking held torques as
-sampled shifts them by half a sample and biases the light elbow of the Pelican's ``fv``
-by about 8 %.
+(:mod:`opfric.identify.differentiate`); taking held torques as sampled shifts them by
+half a sample.
 """
 
 from __future__ import annotations

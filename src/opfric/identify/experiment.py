@@ -6,14 +6,15 @@ law (:class:`~opfric.control.joint_space.JointSpaceController`) and the Dahl obs
 of a *guessed* friction model (the URDF's ``<dynamics>`` values where it gives them,
 else the documented defaults of :mod:`opfric.experiments.defaults`): the observer's
 integral action makes the arm follow the slow sweeps and small oscillations that
-friction would otherwise hold. The plant's friction (the truth) is a separate model.
+friction would otherwise hold or shrink. The plant's friction (the truth) is a separate model.
 
 Sensing, as a real loop: the controller sees angles quantised at ``counts_per_rev`` and
 a velocity low-passed at :data:`VELOCITY_CUTOFF_HZ` (a raw backward difference of a
 quantised angle makes the drive dither below the encoder's resolution, which moves the
-bristles where the encoder cannot see). The log holds the quantised angles and the
-applied torques plus white noise of :data:`TORQUE_NOISE_FRACTION` of each joint's
-effort limit (seeded): a drive's current measurement.
+bristles where the encoder cannot see: its logs fit less cleanly). The log holds the
+quantised angles and the applied torques plus white noise of
+:data:`TORQUE_NOISE_FRACTION` of each joint's effort limit (seeded): a drive's current
+measurement.
 """
 
 from __future__ import annotations

@@ -13,6 +13,9 @@
     [stderr]                          # written by `opfric identify`, not read
     ...
 
+A compact hand-written layout is read too: one ``[friction]`` table holding ``model``,
+``joints`` and the parameters (``sigma0 = [...]``, ...).
+
 :func:`load_friction` returns the model (:class:`~opfric.DahlFriction`, ...); with
 ``robot=`` it puts the joints in the robot's order (the file may hold more: locked
 joints). Every defect is a :class:`~opfric.exceptions.FrictionFileError` naming it.
@@ -105,6 +108,13 @@ def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionMo
         raise FrictionFileError(
             where, f"version {doc.get('version')!r}; this opfric reads {FORMAT_VERSION}"
         )
+    compact = doc.get("friction")
+    if isinstance(compact, dict) and "parameters" not in doc:  # the compact layout
+        doc = {
+            "model": compact.get("model"),
+            "joints": compact.get("joints"),
+            "parameters": {k: v for k, v in compact.items() if k not in ("model", "joints")},
+        }
     model = doc.get("model")
     if not isinstance(model, str) or model not in FIT_MODELS:
         raise FrictionFileError(
