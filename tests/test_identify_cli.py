@@ -2,28 +2,19 @@
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses
-import io
 import json
 
 import numpy as np
 import pytest
 
 import opfric
-from opfric.cli import main
 from opfric.exceptions import SimulationInterruptedError
 from opfric.identify import FrictionLog
 
 from .identify_setup import TOLERANCE, pelican_recording
-
-
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(argv)
-    return code, out.getvalue(), err.getvalue()
+from .test_cli import _run
 
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,15 @@ from scipy.optimize import minimize_scalar
 from .._validation import FloatArray
 from ..exceptions import IdentificationError
 from ._kernel import bristle_state
-from .joint_fit import JointData, JointEstimate, covariance, solve_linear, state_columns
+from .joint_fit import (
+    JointData,
+    JointEstimate,
+    covariance,
+    estimate,
+    solve_linear,
+    state_columns,
+    viscous_note,
+)
 from .uncertainty import rounding_covariance
 
 __all__ = ["MAX_RELATIVE_STDERR", "fit_dahl"]
@@ -154,20 +162,8 @@ def fit_dahl(jd: JointData) -> JointEstimate:
     if not identifiable["fc"]:
         notes.append(f"fc: +-{100 * stderr['fc'] / fc:.0f} %: too little sliding")
     if not identifiable["fv"]:
-        notes.append(
-            f"fv: +-{stderr['fv']:.2g} N m s/rad: the sliding speeds (up to {v_top:.3g} rad/s) "
-            "span too little to separate viscous from Coulomb friction"
-        )
-    state = fc * w + restarts @ theta[2:]
-    prediction = design(jd, rho)[0] @ theta
-    used = np.zeros(jd.x.shape[0], dtype=bool)
-    used[index] = True
-    return JointEstimate(
-        values=values,
-        stderr=stderr,
-        identifiable=identifiable,
-        notes=[f"joint {jd.name!r}: {n}" for n in notes],
-        prediction=prediction,
-        state=state,
-        used=used,
-    )
+        notes.append(viscous_note("fv", stderr["fv"], v_top))
+    return estimate(
+        jd, index, values=values, stderr=stderr, identifiable=identifiable, notes=notes,
+        prediction=design(jd, rho)[0] @ theta, state=fc * w + restarts @ theta[2:],
+    )  # fmt: skip

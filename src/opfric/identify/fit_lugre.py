@@ -28,7 +28,15 @@ from .._validation import FloatArray
 from ._kernel import bristle_state
 from .fit_dahl import MAX_RELATIVE_STDERR, rho_range
 from .fit_static import MIN_SLIDING, sliding_samples
-from .joint_fit import JointData, JointEstimate, covariance, solve_linear, state_columns
+from .joint_fit import (
+    JointData,
+    JointEstimate,
+    covariance,
+    estimate,
+    solve_linear,
+    state_columns,
+    viscous_note,
+)
 from .uncertainty import rounding_covariance
 
 __all__ = ["fit_lugre"]
@@ -169,19 +177,13 @@ def fit_lugre(jd: JointData, dahl: JointEstimate) -> JointEstimate:
             f"fs, vs: the stiction level is not above the Coulomb level beyond the noise "
             f"(fs - fc = {drop:.3g} +- {se_drop:.2g} N m): no Stribeck effect in the log"
         )
-    for name in ("sigma0", "sigma2", "fc"):
+    for name in ("sigma0", "fc"):
         if not identifiable[name]:
             notes.append(f"{name}: +-{stderr[name]:.2g}: not pinned down by the log")
-    state = s + restarts @ theta[1:]
-    prediction = _design(jd, phi, None)
-    used = np.zeros(jd.x.shape[0], dtype=bool)
-    used[index] = True
-    return JointEstimate(
-        values=values,
-        stderr=stderr,
-        identifiable=identifiable,
-        notes=[f"joint {jd.name!r}: {n}" for n in notes],
-        prediction=prediction[0] + prediction[1] @ theta,
-        state=state,
-        used=used,
-    )
+    if not identifiable["sigma2"]:
+        notes.append(viscous_note("sigma2", stderr["sigma2"], v_top))
+    s_all, X_all, _, _ = _design(jd, phi, None)
+    return estimate(
+        jd, index, values=values, stderr=stderr, identifiable=identifiable, notes=notes,
+        prediction=s_all + X_all @ theta, state=s + restarts @ theta[1:],
+    )  # fmt: skip

@@ -17,7 +17,7 @@ from scipy.ndimage import minimum_filter1d
 from .._validation import FloatArray
 from ..exceptions import IdentificationError
 from .fit_dahl import MAX_RELATIVE_STDERR
-from .joint_fit import JointData, JointEstimate, covariance, solve_linear
+from .joint_fit import JointData, JointEstimate, covariance, estimate, solve_linear, viscous_note
 
 __all__ = ["fit_viscous_coulomb", "sliding_samples"]
 
@@ -73,19 +73,9 @@ def fit_viscous_coulomb(jd: JointData, dahl: JointEstimate) -> JointEstimate:
         "fv": stderr["fv"] * v_top <= MAX_RELATIVE_STDERR["fv"] * fc,
     }
     if not identifiable["fv"]:
-        notes.append(
-            f"fv: +-{stderr['fv']:.2g} N m s/rad: the sliding speeds (up to {v_top:.3g} rad/s) "
-            "span too little to separate viscous from Coulomb friction"
-        )
-    static = fc * np.sign(jd.v) + values["fv"] * jd.vf
-    used = np.zeros(jd.x.shape[0], dtype=bool)
-    used[index] = True
-    return JointEstimate(
-        values=values,
-        stderr=stderr,
-        identifiable=identifiable,
-        notes=[f"joint {jd.name!r}: {n}" for n in notes],
-        prediction=fc * jd.filter.smooth(np.sign(jd.v)) + values["fv"] * jd.vf,
-        state=np.zeros_like(static),
-        used=used,
-    )
+        notes.append(viscous_note("fv", stderr["fv"], v_top))
+    prediction = fc * jd.filter.smooth(np.sign(jd.v)) + values["fv"] * jd.vf
+    return estimate(
+        jd, index, values=values, stderr=stderr, identifiable=identifiable, notes=notes,
+        prediction=prediction, state=np.zeros_like(prediction),
+    )  # fmt: skip

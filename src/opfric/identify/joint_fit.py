@@ -21,10 +21,12 @@ from .uncertainty import block_length, sandwich_covariance
 __all__ = [
     "JointData",
     "JointEstimate",
+    "estimate",
     "joint_data",
     "restart_columns",
     "solve_linear",
     "state_columns",
+    "viscous_note",
 ]
 
 
@@ -102,6 +104,39 @@ class JointEstimate:
     prediction: FloatArray = field(default_factory=lambda: np.zeros(0))
     state: FloatArray = field(default_factory=lambda: np.zeros(0))
     used: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+def estimate(
+    jd: JointData,
+    index: np.ndarray,
+    *,
+    values: dict[str, float],
+    stderr: dict[str, float],
+    identifiable: dict[str, bool],
+    notes: list[str],
+    prediction: FloatArray,
+    state: FloatArray,
+) -> JointEstimate:
+    """The :class:`JointEstimate` of a fit that compared the samples ``index``."""
+    used = np.zeros(jd.x.shape[0], dtype=bool)
+    used[index] = True
+    return JointEstimate(
+        values=values,
+        stderr=stderr,
+        identifiable=identifiable,
+        notes=[f"joint {jd.name!r}: {n}" for n in notes],
+        prediction=prediction,
+        state=state,
+        used=used,
+    )
+
+
+def viscous_note(name: str, stderr: float, v_top: float) -> str:
+    """Why a viscous coefficient ``name`` is not identifiable."""
+    return (
+        f"{name}: +-{stderr:.2g} N m s/rad: the sliding speeds (up to {v_top:.3g} rad/s) "
+        "span too little to separate viscous from Coulomb friction"
+    )
 
 
 def restart_columns(exponent: FloatArray, episodes: np.ndarray) -> FloatArray:
