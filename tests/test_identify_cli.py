@@ -86,3 +86,32 @@ def test_excite_interrupted_keeps_the_log_of_what_it_simulated(monkeypatch, tmp_
     code, _, err = _run(["excite", "--robot", "pelican", "--out", str(log)])
     assert code == 130 and "interrupted" in err
     assert len(FrictionLog.load(log)) == 700
+
+
+def test_simulate_with_friction_files(excited, tmp_path):
+    """The identified model as the controller's compensation, and as the plant."""
+    friction = tmp_path / "friction.toml"
+    code, _, err = _run(["identify", "--robot", "pelican", "--log", str(excited[3]),
+                         "--out", str(friction)])  # fmt: skip
+    assert code == 0, err
+    code, out, err = _run(["simulate", "--robot", "pelican", "--compensation", "dahl",
+                           "--friction-file", str(friction)])  # fmt: skip
+    assert code == 0, err
+    assert "converged" in out
+    final = float(out.split("|y_d - y| = ")[1].split()[0])
+    # the data file's plant, the model of a shorter experiment in the observer: the slow
+    # pole's approach, as with the true model (2.06e-5 m at 5 s)
+    assert final < 2.5e-5
+    code, out, err = _run(["simulate", "--robot", "pelican", "--compensation", "viscous",
+                           "--plant-friction-file", str(friction), "--duration", "2"])  # fmt: skip
+    assert f"DahlFriction of {friction}" in out
+    assert "held" in out  # the identified plant holds the viscous law, as the true one
+    code, _, err = _run(["simulate", "--robot", "pelican", "--compensation", "dahl",
+                         "--plant-friction-file", str(friction), "--friction", "lugre"])  # fmt: skip
+    assert code == 2 and "either by --friction or by --plant-friction-file" in err
+    static = tmp_path / "static.toml"
+    _run(["identify", "--robot", "pelican", "--log", str(excited[3]), "--model",
+          "viscous-coulomb", "--out", str(static)])  # fmt: skip
+    code, _, err = _run(["simulate", "--robot", "pelican", "--compensation", "dahl",
+                         "--friction-file", str(static)])  # fmt: skip
+    assert code == 2 and "holds ViscousCoulombFriction" in err

@@ -46,6 +46,7 @@ from .exceptions import (
     SimulationInterruptedError,
     TrajectoryFileError,
 )
+from .identify.commands import add_friction_file_options, with_friction_files
 from .identify.commands import register as register_identification
 
 if TYPE_CHECKING:
@@ -301,6 +302,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             dt=args.dt,
             duration=args.duration,
         )
+        scen = with_friction_files(scen, robot, args)  # --friction-file, --plant-friction-file
         sensor_options = {"velocity": args.velocity, "cutoff_hz": args.cutoff}
         scen.sensor(args.sensor, **sensor_options)  # a bad --cutoff is refused now
     if scen.defaulted:
@@ -520,6 +522,7 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
         choices=PLANT_FRICTIONS,
         help="the plant's friction (default: the data's, Dahl)",
     )
+    add_friction_file_options(sim)
     sim.add_argument("--kp", nargs="+", type=float, help="Kp [1/s^2]: one value or one per output")
     sim.add_argument("--kv", nargs="+", type=float, help="Kv [1/s]: one value or one per output")
     sim.add_argument(

@@ -22,7 +22,7 @@ import numpy as np
 from .._files import atomic_path, check_output_path
 from ..exceptions import IdentificationError, SimulationError, SimulationInterruptedError
 
-__all__ = ["register"]
+__all__ = ["add_friction_file_options", "register", "with_friction_files"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -133,6 +133,59 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(fit.as_dict()))
     return EXIT_OK
+
+
+# --- simulate --friction-file, --plant-friction-file ------------------------------------
+
+
+def add_friction_file_options(parser: argparse.ArgumentParser) -> None:
+    """``--friction-file`` (the controller's friction) and ``--plant-friction-file``."""
+    parser.add_argument(
+        "--friction-file",
+        metavar="F.toml",
+        help="the controller's friction (its compensation's sigma0, fc, fv), from a "
+        "friction file (opfric identify)",
+    )
+    parser.add_argument(
+        "--plant-friction-file",
+        metavar="F.toml",
+        help="the plant's friction (the truth), from a friction file (not with --friction)",
+    )
+
+
+def with_friction_files(scenario: Any, robot: Any, args: argparse.Namespace) -> Any:
+    """``scenario`` with the controllers' friction and the plant's read from the files of
+    :func:`add_friction_file_options`, when given.
+
+    Raises:
+        InvalidInputError: ``--plant-friction-file`` with ``--friction``, or a controller's
+            file that holds no Dahl model (the compensations read sigma0, fc, fv).
+        FrictionFileError: a defect of a file.
+    """
+    import dataclasses
+
+    from ..exceptions import InvalidInputError
+    from ..friction import DahlFriction
+    from .friction_file import load_friction
+
+    changes: dict[str, Any] = {}
+    if args.friction_file:
+        known = load_friction(args.friction_file, robot=robot)
+        if not isinstance(known, DahlFriction):
+            raise InvalidInputError(
+                f"--friction-file {args.friction_file!r} holds {type(known).__name__}; the "
+                "controller's compensations take a Dahl model (opfric identify --model dahl)"
+            )
+        changes["friction"] = known
+    if args.plant_friction_file:
+        if args.friction:
+            raise InvalidInputError(
+                "give the plant either by --friction or by --plant-friction-file"
+            )
+        plant = load_friction(args.plant_friction_file, robot=robot)
+        changes["plant"] = plant
+        changes["plant_name"] = f"{type(plant).__name__} of {args.plant_friction_file}"
+    return dataclasses.replace(scenario, **changes) if changes else scenario
 
 
 # --- the parsers ------------------------------------------------------------------------
