@@ -103,11 +103,12 @@ def test_simulate_with_friction_files(excited, tmp_path):
     # pole's approach, as with the true model (2.06e-5 m at 5 s)
     assert final < 2.5e-5
     code, out, err = _run(["simulate", "--robot", "pelican", "--compensation", "viscous",
-                           "--plant-friction-file", str(friction), "--duration", "2"])  # fmt: skip
+                           "--plant-friction-file", str(friction)])  # fmt: skip
     assert f"DahlFriction of {friction}" in out
     assert "held" in out  # the identified plant holds the viscous law, as the true one
     code, _, err = _run(["simulate", "--robot", "pelican", "--compensation", "dahl",
-                         "--plant-friction-file", str(friction), "--friction", "lugre"])  # fmt: skip
+                         "--plant-friction-file", str(friction),
+                         "--friction", "lugre"])  # fmt: skip
     assert code == 2 and "either by --friction or by --plant-friction-file" in err
     static = tmp_path / "static.toml"
     _run(["identify", "--robot", "pelican", "--log", str(excited[3]), "--model",
