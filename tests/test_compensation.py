@@ -132,7 +132,10 @@ OBS_K0 = np.array([0.0075, 0.0025, 0.0075, 0.0025, 0.0075])  # [s rad/(kg m^2)]
 
 
 def _observer_radau(x0: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    """``x(dt)`` of (8)-(9), ``dx/dt = K0 u - Psi (x - K0 v) + v``, by Radau."""
+    """``x(dt)`` of (8)-(9), ``dx/dt = K0 u - Psi (x - K0 v_m) + v_m``, by Radau, with the
+    velocity at its mean over the sample, ``v_m = v + u dt / 2`` (docs/theory.md, "The
+    sampled observer")."""
+    v = v + 0.5 * dt * u
     psi = OBS_SIGMA0 / OBS_FC * np.abs(v)  # (n,) [1/s]
 
     def rate(_t: float, x: np.ndarray) -> np.ndarray:
@@ -177,13 +180,25 @@ def test_exact_observer_update_matches_radau() -> None:
 
 
 def test_exact_observer_at_rest_integrates_k0_u() -> None:
-    """At ``v = 0``, ``Psi = 0`` and (8) is ``dx/dt = K0 u``: the update is ``x + dt K0 u``."""
-    obs = DahlObserver(pelican_dahl(), K0)
-    obs.reset(np.zeros(2), [1e-4, -2e-4])
-    u = np.array([3.0, -7.0])
+    """At ``v = 0`` and ``u = 0``, ``Psi = 0`` and (8) is ``dx/dt = 0``: ``x`` stays, with
+    no special case (no division by zero); from rest with ``u``, the mean velocity
+    ``u dt / 2`` is integrated as well: to first order ``x + dt K0 u + dt^2 u / 2``."""
+    dahl = pelican_dahl()
+    obs = DahlObserver(dahl, K0)
+    x0 = np.array([1e-4, -2e-4])
+    obs.reset(np.zeros(2), x0)
     with np.errstate(all="raise"):
-        obs.advance(np.zeros(2), u, 2e-3)
-    np.testing.assert_allclose(obs.x, np.array([1e-4, -2e-4]) + 2e-3 * K0 * u, rtol=1e-14)
+        obs.advance(np.zeros(2), np.zeros(2), 2e-3)
+    np.testing.assert_array_equal(obs.x, x0)
+    u, dt = np.array([3.0, -7.0]), 2e-3
+    obs.advance(np.zeros(2), u, dt)
+    v_mean = 0.5 * dt * u
+    psi = dahl.sigma0 / dahl.fc * np.abs(v_mean)
+    expected = np.exp(-psi * dt) * x0 + (-np.expm1(-psi * dt) / psi) * (
+        K0 * u + (1.0 + psi * K0) * v_mean
+    )
+    np.testing.assert_allclose(obs.x, expected, rtol=1e-13)
+    np.testing.assert_allclose(obs.x, x0 + dt * K0 * u + dt**2 * u / 2, rtol=0.05)
 
 
 def test_exact_observer_copies_the_plant_at_constant_velocity() -> None:
@@ -226,9 +241,11 @@ def test_forward_euler_diverges_when_dt_psi_exceeds_two() -> None:
     assert np.max(np.abs(euler[-1])) > 1e40
     growth = np.abs(euler[101] - euler[100]) / np.abs(euler[100] - euler[99])
     np.testing.assert_allclose(growth, 2.0, rtol=1e-9)
-    # Exact: x relaxes to the fixed point x* = b / Psi, monotonically, never past it.
-    psi = SIGMA0 / FC * np.abs(v)
-    x_star = (K0 * u + psi * K0 * v + v) / psi
+    # Exact: x relaxes to the fixed point x* = b / Psi, monotonically, never past it
+    # (b and Psi at the sample's mean velocity v_m = v + u dt / 2).
+    v_mean = v + 0.5 * dt * u
+    psi = SIGMA0 / FC * np.abs(v_mean)
+    x_star = (K0 * u + (1.0 + psi * K0) * v_mean) / psi
     distance = np.abs(exact - x_star)
     assert np.all(np.diff(distance, axis=0) <= 1e-15)
     np.testing.assert_allclose(exact[-1], x_star, rtol=1e-12)

@@ -68,75 +68,119 @@ def _naive_start(sizes: list[int], field: int) -> int:
     return sum(sizes[:field])
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 6, 7])
-def test_layouts_tile_their_arrays(n):
+@pytest.mark.parametrize(
+    ("dim", "nv", "nq"), [(1, 1, 1), (2, 2, 2), (3, 6, 6), (6, 6, 9), (6, 7, 7)]
+)
+def test_layouts_tile_their_arrays(dim, nv, nq):
     sizes = {
-        spec.ControlParam.KP: n * n,
-        spec.ControlParam.KV: n * n,
-        spec.ControlParam.DT: 1,
-        spec.ControlParam.MIN_COS_PITCH: 1,
+        spec.ControlParam.KP: dim * dim,
+        spec.ControlParam.KV: dim * dim,
+        spec.ControlParam.POSTURE_BAND: 2 * nv,
+        spec.ControlParam.Q_REST: nq,
+    }
+    sizes |= {
+        f: 1
+        for f in spec.ControlParam
+        if spec.ControlParam.DT <= f <= spec.ControlParam.MAX_DAMPING
     }
     fields = list(spec.ControlParam)[:-1]
-    sz = [sizes.get(f, n) for f in fields]
+    sz = [sizes.get(f, nv) for f in fields]
     for f in spec.ControlParam:
-        assert spec.control_param_start(f, n) == _naive_start(sz, f)
-    int_sizes = [1, 1, n, n]
+        assert spec.control_param_start(f, dim, nv, nq) == _naive_start(sz, f)
+        if f != spec.ControlParam.END:  # only the length depends on nq (Q_REST is last)
+            assert spec.control_param_start(f, dim, nv, 0) == spec.control_param_start(
+                f, dim, nv, nq
+            )
+    int_sizes = [1, 1, 1, 1, dim, dim, nv, nv]
     for f in spec.StepInt:
-        assert spec.step_int_start(f, n) == _naive_start(int_sizes, f)
-    # the matrices follow the rows without overlap, n rows each
-    starts = [spec.step_matrix_start(m, n) for m in spec.StepMatrix]
+        assert spec.step_int_start(f, dim, nv) == _naive_start(int_sizes, f)
+    # the matrices follow the rows without overlap, dim rows each
+    starts = [spec.step_matrix_start(m, dim) for m in spec.StepMatrix]
     assert starts[0] == spec.StepRow.COUNT
-    assert np.all(np.diff(starts) == n)
-    assert spec.step_work_rows(n) == spec.StepRow.COUNT + spec.StepMatrix.COUNT * n
+    assert np.all(np.diff(starts) == dim)
+    assert spec.step_work_rows(dim) == spec.StepRow.COUNT + spec.StepMatrix.COUNT * dim
+    # joint rows hold nv entries, task rows dim; the reference's rows are consecutive
+    assert {spec.step_row_size(r, dim, nv) for r in spec.JOINT_ROWS} == {nv}
+    task_rows = [r for r in spec.StepRow if r < spec.StepRow.COUNT and r not in spec.JOINT_ROWS]
+    assert {spec.step_row_size(r, dim, nv) for r in task_rows} == {dim}
+    assert spec.StepRow.Y_D + 1 == spec.StepRow.Y_D_DOT == spec.StepRow.Y_D_DDOT - 1
 
 
 def test_packed_parameters_are_where_the_layout_says():
-    n = 3
+    dim, nv, nq = 3, 5, 6
     rng = np.random.default_rng(1)
-    y_d, kp, kv = rng.normal(size=n), rng.normal(size=(n, n)), rng.normal(size=(n, n))
+    kp, kv = rng.normal(size=(dim, dim)), rng.normal(size=(dim, dim))
     comp = spec.CompensationSpec(
         spec.CompensationKind.DAHL_EXACT,
-        fv=rng.random(n),
-        fc=rng.random(n),
-        sigma0=rng.random(n),
-        k0=rng.random(n),
-        psi_per_speed=rng.random(n),
+        fv=rng.random(nv),
+        fc=rng.random(nv),
+        sigma0=rng.random(nv),
+        k0=rng.random(nv),
+        psi_per_speed=rng.random(nv),
     )
-    p = spec.pack_control_parameters(y_d, kp, kv, comp, 1e-3, 0.25)
+    posture = spec.PostureSpec(
+        q_rest=rng.normal(size=nq),
+        kp=rng.random(nv),
+        kv=rng.random(nv),
+        band=rng.normal(size=(2, nv)),
+        limit_gain=7.0,
+        q_index=np.arange(nv, dtype=np.int64),
+        continuous=np.zeros(nv, dtype=bool),
+        threshold=0.02,
+        max_damping=0.03,
+    )
+    p = spec.pack_control_parameters(kp, kv, comp, 1e-3, 0.25, nv=nv, nq=nq, posture=posture)
 
-    def field(f, size=n):
-        s = spec.control_param_start(f, n)
+    def field(f, size=nv):
+        s = spec.control_param_start(f, dim, nv, nq)
         return p[s : s + size]
 
-    np.testing.assert_array_equal(field(spec.ControlParam.Y_D), y_d)
-    np.testing.assert_array_equal(field(spec.ControlParam.KP, n * n), kp.ravel())
-    np.testing.assert_array_equal(field(spec.ControlParam.KV, n * n), kv.ravel())
+    np.testing.assert_array_equal(field(spec.ControlParam.KP, dim * dim), kp.ravel())
+    np.testing.assert_array_equal(field(spec.ControlParam.KV, dim * dim), kv.ravel())
     for f, values in [
         (spec.ControlParam.FV, comp.fv),
         (spec.ControlParam.FC, comp.fc),
         (spec.ControlParam.SIGMA0, comp.sigma0),
         (spec.ControlParam.K0, comp.k0),
         (spec.ControlParam.PSI_PER_SPEED, comp.psi_per_speed),
+        (spec.ControlParam.POSTURE_KP, posture.kp),
+        (spec.ControlParam.POSTURE_KV, posture.kv),
     ]:
         np.testing.assert_array_equal(field(f), values)
-    assert field(spec.ControlParam.DT, 1)[0] == 1e-3
-    assert field(spec.ControlParam.MIN_COS_PITCH, 1)[0] == 0.25
-    assert p.size == spec.control_param_start(spec.ControlParam.END, n)
-    # a static law leaves the observer's fields zero
-    static = spec.pack_control_parameters(
-        y_d, kp, kv, spec.CompensationSpec(spec.CompensationKind.NONE), 1e-3, 0.0
+    np.testing.assert_array_equal(
+        field(spec.ControlParam.POSTURE_BAND, 2 * nv), posture.band.ravel()
     )
-    s = spec.control_param_start(spec.ControlParam.FV, n)
-    assert not static[s : spec.control_param_start(spec.ControlParam.DT, n)].any()
+    np.testing.assert_array_equal(field(spec.ControlParam.Q_REST, nq), posture.q_rest)
+    for f, value in [
+        (spec.ControlParam.DT, 1e-3),
+        (spec.ControlParam.MIN_COS_PITCH, 0.25),
+        (spec.ControlParam.LIMIT_GAIN, 7.0),
+        (spec.ControlParam.DAMPING_THRESHOLD, 0.02),
+        (spec.ControlParam.MAX_DAMPING, 0.03),
+    ]:
+        assert field(f, 1)[0] == value
+    assert p.size == spec.control_param_start(spec.ControlParam.END, dim, nv, nq)
+    # a static law leaves the observer's fields zero, a square task the posture's
+    static = spec.pack_control_parameters(
+        kp, kv, spec.CompensationSpec(spec.CompensationKind.NONE), 1e-3, 0.0, nv=nv, nq=nq
+    )
+    s = spec.control_param_start(spec.ControlParam.FV, dim, nv, nq)
+    assert not static[s : spec.control_param_start(spec.ControlParam.DT, dim, nv, nq)].any()
+    s = spec.control_param_start(spec.ControlParam.LIMIT_GAIN, dim, nv, nq)
+    assert not static[s:].any()
 
 
 def test_the_kernels_compile_the_layout_functions_of_the_contract():
     """The compiled offsets are the Python ones (the same function, compiled)."""
-    for n in (2, 6):
+    for dim, nv, nq in ((2, 2, 2), (6, 6, 9), (3, 7, 7)):
         for f in spec.ControlParam:
-            assert control_kernel._param_start(f, n) == spec.control_param_start(f, n)
+            assert control_kernel._param_start(f, dim, nv, nq) == spec.control_param_start(
+                f, dim, nv, nq
+            )
         for f in spec.StepInt:
-            assert control_kernel._int_start(f, n) == spec.step_int_start(f, n)
+            assert control_kernel._int_start(f, dim, nv) == spec.step_int_start(f, dim, nv)
+        for m in spec.StepMatrix:
+            assert control_kernel._matrix_start(m, dim) == spec.step_matrix_start(m, dim)
 
 
 # --- the exact update, written once -----------------------------------------------------

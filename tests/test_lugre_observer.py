@@ -42,8 +42,10 @@ def test_one_sample_update_matches_radau(speed, rng):
     x0 = comp.z_hat + comp.k0 * v
     k0 = comp.k0
 
+    v_mean = v + 0.5e-3 * u  # the velocity at its mean over the sample
+
     def rhs(_t, x):
-        return k0 * u - lugre.decay_rate(v) * (x - k0 * v) + v
+        return k0 * u - lugre.decay_rate(v_mean) * (x - k0 * v_mean) + v_mean
 
     ref = solve_ivp(rhs, (0, 1e-3), x0, method="Radau", rtol=1e-12, atol=1e-15).y[:, -1]
     comp.torque(v)

@@ -10,6 +10,7 @@ import opfric
 from opfric.exceptions import (
     ChoiceError,
     GainError,
+    InvalidInputError,
     InverseKinematicsError,
     KinematicSingularityError,
     RedundantRobotError,
@@ -143,17 +144,25 @@ def test_rpy_rate_matrix_maps_rpy_rates_to_world_angular_velocity(rng):
 # --- bad input and singularities -------------------------------------------------------
 
 
-def test_redundant_task_is_refused(ur5, pelican):
-    with pytest.raises(RedundantRobotError, match=r"dimension 3 .* nv = 6 .*non-redundant"):
-        opfric.PositionTask(ur5, axes="xyz")
-    with pytest.raises(RedundantRobotError, match=r"dimension 6 .* nv = 2"):
-        opfric.PoseTask(pelican)
-
-
-def test_pose_task_on_a_seven_joint_arm_is_refused():
+def test_a_redundant_controller_needs_a_posture(ur5):
+    """A task of fewer outputs than joints is a task; the controllers refuse it without a
+    posture, naming posture= and --lock."""
     xarm7 = opfric.load_robot("xarm7")
-    with pytest.raises(RedundantRobotError, match=r"dimension 6 but the robot has nv = 7"):
-        opfric.PoseTask(xarm7)
+    tasks = [opfric.PoseTask(xarm7), opfric.PositionTask(ur5, axes="xyz")]
+    for task in tasks:
+        assert task.dim < task.robot.nv
+        for law in (opfric.ResolvedAccelerationController, opfric.TransposeJacobianController):
+            with pytest.raises(
+                RedundantRobotError, match=r"nv = [67].*posture=opfric\.Posture.*--lock"
+            ):
+                law(task, kp=10.0, kv=5.0)
+    square = opfric.PoseTask(ur5)
+    with pytest.raises(InvalidInputError, match=r"posture= is for a redundant arm"):
+        opfric.ResolvedAccelerationController(
+            square, kp=10.0, kv=5.0, posture=opfric.Posture(ur5.neutral(), kp=1.0, kv=1.0)
+        )
+    with pytest.raises(WrongTypeError, match=r"posture must be a Posture"):
+        opfric.ResolvedAccelerationController(tasks[1], kp=10.0, kv=5.0, posture="rest")
 
 
 def test_bad_task_options(pelican, ur5):
@@ -267,8 +276,13 @@ def test_too_few_joints_suggests_a_task_of_the_arms_size(pelican, z1_3dof):
 
 
 def test_too_many_joints_says_how_many_to_lock(ur5):
-    with pytest.raises(RedundantRobotError, match=r"PoseTask\(robot\).*lock 3 joints"):
-        opfric.PositionTask(ur5, axes="xyz")
+    """A position task on a 6-joint arm is a task; its controller without a posture names
+    the posture, how many joints to lock, and the task of the arm's size."""
+    task = opfric.PositionTask(ur5, axes="xyz")
+    with pytest.raises(
+        RedundantRobotError, match=r"posture=opfric\.Posture.*lock 3 joints.*PoseTask\(robot\)"
+    ):
+        opfric.ResolvedAccelerationController(task, kp=10.0, kv=5.0)
 
 
 def test_inverse_kinematics_options_are_checked(pelican):

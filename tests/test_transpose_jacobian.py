@@ -95,7 +95,7 @@ def test_gains_are_checked(pelican):
     with pytest.raises(GainError, match="kv must be positive definite"):
         opfric.TransposeJacobianController(task, kp=100, kv=[1.0, -1.0])
     ctrl = opfric.TransposeJacobianController(task, kp=100, kv=1)
-    with pytest.raises(InvalidInputError, match=r"set_target\(y_desired\) must be called"):
+    with pytest.raises(InvalidInputError, match=r"set_target\(y_desired\) or set_reference"):
         ctrl.step(np.zeros(2), np.zeros(2))
     with pytest.raises(InvalidInputError, match="resolved-acceleration law"):
         opfric.certificate(ctrl, [0.5, 1.0])

@@ -824,7 +824,9 @@ def test_a_run_without_a_task_description(ur5, pelican, ur5_run):
     task = targets.run_task(ur5, bare)
     assert isinstance(task, opfric.PoseTask) and task.orientation == "rpy"
     two = dataclasses.replace(bare, y=ur5_run.y[:, :2], y_desired=ur5_run.y_desired[:, :2])
-    assert targets.run_task(ur5, two) is None  # no 2-output task on a 6-joint arm
+    guess = targets.run_task(ur5, two)  # a 2-output position task on a 6-joint arm
+    assert isinstance(guess, opfric.PositionTask) and guess.axes == "xy"
+    assert targets.run_task(pelican, bare) is None  # no 6-output task on a 2-joint arm
     foreign = dataclasses.replace(ur5_run, settings={"task": "MyTask(gain=2)"})
     assert targets.run_task(ur5, foreign) is None
     tip_last = np.array([0.1, 0.2, 0.3])

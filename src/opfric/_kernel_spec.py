@@ -9,13 +9,16 @@ only here:
   :class:`FrictionKind`; a ``kernel_spec()`` returns one of the named tuples
   :class:`TaskSpec`, :class:`CompensationSpec`, :class:`FrictionSpec`;
 - the layout of the parameters: the control step's one parameter array, its fields in
-  order (:class:`ControlParam`) and where each starts (:func:`control_param_start`, a
+  order (:class:`ControlParam`: gains, the compensation's parameters, a redundant arm's
+  posture (:class:`PostureSpec`)) and where each starts (:func:`control_param_start`, a
   plain function the kernel compiles too), filled by :func:`pack_control_parameters`;
   the plant's parameters are rows of its one work array (:class:`PlantRow`, filled by
   :func:`pack_plant_parameters`);
-- the rows of the control step's results and scratch (:class:`StepRow`,
-  :class:`StepMatrix`, :func:`step_matrix_start`, :class:`StepInt`) and of the plant's
-  work array (:class:`PlantRow`);
+- the rows of the control step's results and scratch (:class:`StepRow`: joint rows of
+  ``nv`` entries and task rows of ``dim``, :func:`step_row_size`; :class:`StepMatrix`,
+  :func:`step_matrix_start`, :class:`StepInt`) and of the plant's work array
+  (:class:`PlantRow`); the reference a step tracks is passed as the arrays of its
+  :class:`~opfric.references.ReferenceData`, its kind in :attr:`StepInt.REFERENCE_KIND`;
 - the series limit :data:`SERIES_LIMIT` and the scalar exact update
   :func:`relax_scalar` (``x+ = exp(-a h) x + phi b``), which both kernels compile and
   which :func:`opfric.friction.base.relax` vectorises;
@@ -45,6 +48,7 @@ IntArray = NDArray[np.int64]
 
 __all__ = [
     "BACKENDS",
+    "JOINT_ROWS",
     "REPRESENTATION_SINGULAR",
     "RPY_PITCH",
     "SERIES_LIMIT",
@@ -54,6 +58,7 @@ __all__ = [
     "FrictionKind",
     "FrictionSpec",
     "PlantRow",
+    "PostureSpec",
     "StepInt",
     "StepMatrix",
     "StepRow",
@@ -66,6 +71,7 @@ __all__ = [
     "relax_scalar",
     "step_int_start",
     "step_matrix_start",
+    "step_row_size",
     "step_work_rows",
 ]
 
@@ -195,69 +201,104 @@ class ControlParam(IntEnum):
     """Fields of the control step's parameter array, in order (sizes: see
     :func:`control_param_start`)."""
 
-    Y_D = 0  #: target output (n,)
-    KP = 1  #: Kp, row-major (n * n,)
-    KV = 2  #: Kv, row-major (n * n,)
-    FV = 3  #: (n,) [N m s/rad]
-    FC = 4  #: (n,) [N m]
-    SIGMA0 = 5  #: (n,) [N m/rad]
-    K0 = 6  #: (n,) [s rad/(kg m^2)]
-    PSI_PER_SPEED = 7  #: sigma0 / fc (n,) [1/rad]
-    DT = 8  #: sample period [s], one number
-    MIN_COS_PITCH = 9  #: see :class:`TaskSpec`, one number
-    END = 10  #: the array's length starts here
+    KP = 0  #: Kp, row-major (dim * dim,)
+    KV = 1  #: Kv, row-major (dim * dim,)
+    FV = 2  #: (nv,) [N m s/rad]
+    FC = 3  #: (nv,) [N m]
+    SIGMA0 = 4  #: (nv,) [N m/rad]
+    K0 = 5  #: (nv,) [s rad/(kg m^2)]
+    PSI_PER_SPEED = 6  #: sigma0 / fc (nv,) [1/rad]
+    POSTURE_KP = 7  #: the posture's K_q per joint (nv,) [1/s^2]
+    POSTURE_KV = 8  #: the posture's D_q per joint (nv,) [1/s]
+    POSTURE_BAND = 9  #: where the limit term engages, rows low and high, row-major (2 * nv,)
+    DT = 10  #: sample period [s], one number
+    MIN_COS_PITCH = 11  #: see :class:`TaskSpec`, one number
+    LIMIT_GAIN = 12  #: the posture's k_lim [1/s^2], one number
+    DAMPING_THRESHOLD = 13  #: epsilon of the inverse's damping rule, one number
+    MAX_DAMPING = 14  #: mu of the inverse's damping rule, one number
+    Q_REST = 15  #: the posture's rest configuration (nq,), last: no other start needs nq
+    END = 16  #: the array's length starts here
 
 
-def control_param_start(field: int, n: int) -> int:
-    """Index where ``field`` (a :class:`ControlParam`) starts, for ``n`` joints.
+def control_param_start(field: int, dim: int, nv: int, nq: int) -> int:
+    """Index where ``field`` (a :class:`ControlParam`) starts, for a task of dimension
+    ``dim`` on an arm of ``nv`` joint velocities and ``nq`` configuration coordinates.
 
-    ``KP`` and ``KV`` hold ``n * n`` numbers, ``DT`` and ``MIN_COS_PITCH`` one, the others
-    ``n``; ``control_param_start(ControlParam.END, n)`` is the array's length.
+    ``KP`` and ``KV`` hold ``dim * dim`` numbers, ``POSTURE_BAND`` ``2 * nv``, ``Q_REST``
+    ``nq``, the fields from ``DT`` to ``MAX_DAMPING`` one each, the others ``nv``; only
+    ``END`` depends on ``nq``;
+    ``control_param_start(ControlParam.END, dim, nv, nq)`` is the array's length.
     """
     start = 0
     for f in range(field):
         if f == ControlParam.KP or f == ControlParam.KV:
-            start += n * n
-        elif f >= ControlParam.DT:
+            start += dim * dim
+        elif f == ControlParam.POSTURE_BAND:
+            start += 2 * nv
+        elif f == ControlParam.Q_REST:
+            start += nq
+        elif f >= ControlParam.DT:  # the numbers from DT to MAX_DAMPING
             start += 1
         else:
-            start += n
+            start += nv
     return start
 
 
 class StepRow(IntEnum):
-    """Rows of the control step's (rows, n) results array; the first five are results."""
+    """Rows of the control step's (rows, nv) work array, in three groups.
 
-    TAU = 0  #: torque [N m]
-    U = 1  #: resolved joint acceleration [rad/s^2]
-    Y = 2  #: output y = h(q)
-    ERROR = 3  #: y_d - y, angles wrapped
-    Z_HAT = 4  #: the friction state estimate the torque used [rad]
-    JDV = 5  #: scratch: Jdot v
-    RHS = 6  #: scratch: Kp e - Kv J v - Jdot v
-    JV = 7  #: scratch: J v
-    COLUMN = 8  #: scratch: a column of a solve
-    COUNT = 9  #: number of rows
+    Joint rows use all ``nv`` entries: :attr:`TAU`, :attr:`U`, :attr:`Z_HAT` (its first
+    ``state_dim``) and :attr:`U0`. Task rows use the first ``dim`` entries: :attr:`Y`,
+    :attr:`ERROR`, the reference's three rows :attr:`Y_D`, :attr:`Y_D_DOT`,
+    :attr:`Y_D_DDOT` (consecutive: the (3, dim) output of the reference's evaluation),
+    and the scratch rows after them. :func:`step_row_size` says which is which.
+    """
+
+    TAU = 0  #: joint: torque [N m]
+    U = 1  #: joint: resolved joint acceleration [rad/s^2]
+    Z_HAT = 2  #: joint: the friction state estimate the torque used [rad]
+    U0 = 3  #: joint: the posture's joint acceleration u_0 [rad/s^2] (redundant arms)
+    Y = 4  #: task: output y = h(q)
+    ERROR = 5  #: task: y_d - y, angles wrapped
+    Y_D = 6  #: task: the reference y_d(t_k)
+    Y_D_DOT = 7  #: task: dy_d/dt at t_k
+    Y_D_DDOT = 8  #: task: d2y_d/dt2 at t_k
+    JDV = 9  #: task scratch: Jdot v
+    RHS = 10  #: task scratch: y_d'' + Kv (y_d' - J v) + Kp e - Jdot v
+    JV = 11  #: task scratch: J v
+    COLUMN = 12  #: task scratch: a column of a solve
+    COUNT = 13  #: number of rows
+
+
+#: the rows of :class:`StepRow` that hold joint-space values (``nv`` entries)
+JOINT_ROWS = frozenset({StepRow.TAU, StepRow.U, StepRow.Z_HAT, StepRow.U0})
+
+
+def step_row_size(row: int, dim: int, nv: int) -> int:
+    """How many entries of ``row`` (a :class:`StepRow`) a step uses: ``nv`` for a joint
+    row, ``dim`` for a task row."""
+    return nv if row in JOINT_ROWS else dim
 
 
 class StepMatrix(IntEnum):
-    """The (n, n) matrices below the rows in the control step's (rows, n) work array."""
+    """The matrices below the rows in the control step's (rows, nv) work array, ``dim``
+    rows each."""
 
-    JACOBIAN = 0  #: the analytical Jacobian J of (6)
-    LU = 1  #: LU factors of J
-    LU_GEOMETRIC = 2  #: LU factors of the geometric Jacobian (pose task)
+    JACOBIAN = 0  #: the analytical Jacobian J of (6), (dim, nv)
+    LU = 1  #: LU factors of J (dim, dim: a square task)
+    LU_GEOMETRIC = 2  #: LU factors of the geometric Jacobian (a square pose task)
     COUNT = 3  #: number of matrices
 
 
-def step_matrix_start(matrix: int, n: int) -> int:
+def step_matrix_start(matrix: int, dim: int) -> int:
     """The work array's row where ``matrix`` (a :class:`StepMatrix`) starts: its rows are
-    ``[start, start + n)`` (slices, no reshape: numba's reshape costs 70 ns a call)."""
-    return StepRow.COUNT + matrix * n
+    ``[start, start + dim)`` (slices, no reshape: numba's reshape costs 70 ns a call)."""
+    return StepRow.COUNT + matrix * dim
 
 
-def step_work_rows(n: int) -> int:
-    """Rows of the control step's (rows, n) work array: the results, then the matrices."""
-    return int(step_matrix_start(StepMatrix.COUNT, n))
+def step_work_rows(dim: int) -> int:
+    """Rows of the control step's (rows, nv) work array: the rows, then the matrices."""
+    return int(step_matrix_start(StepMatrix.COUNT, dim))
 
 
 class StepInt(IntEnum):
@@ -265,38 +306,81 @@ class StepInt(IntEnum):
 
     TASK_KIND = 0  #: a :class:`TaskKind`, one number
     COMPENSATION_KIND = 1  #: a :class:`CompensationKind`, one number
-    ROWS = 2  #: the world axes of a position task (n,)
-    PIVOTS = 3  #: the LU pivots (n,)
-    END = 4  #: the array's length starts here
+    REFERENCE_KIND = 2  #: the bound reference's kind (``opfric.references._kernel``)
+    DIM = 3  #: the task's dimension, one number
+    ROWS = 4  #: the world axes of a position task (dim,)
+    PIVOTS = 5  #: the LU pivots (dim,)
+    Q_INDEX = 6  #: where each joint's coordinate is in q (nv,) (the posture's)
+    CONTINUOUS = 7  #: 1 for a joint whose coordinate is a (cos, sin) pair (nv,)
+    END = 8  #: the array's length starts here
 
 
-def step_int_start(field: int, n: int) -> int:
-    """Index where ``field`` (a :class:`StepInt`) starts, for ``n`` joints.
-
-    ``ROWS`` and ``PIVOTS`` hold ``n`` numbers, the kinds one each.
-    """
+def step_int_start(field: int, dim: int, nv: int) -> int:
+    """Index where ``field`` (a :class:`StepInt`) starts, for a task of dimension ``dim``
+    on ``nv`` joints: ``ROWS`` and ``PIVOTS`` hold ``dim`` numbers, ``Q_INDEX`` and
+    ``CONTINUOUS`` ``nv``, the others one each."""
     start = 0
     for f in range(field):
         if f == StepInt.ROWS or f == StepInt.PIVOTS:
-            start += n
+            start += dim
+        elif f == StepInt.Q_INDEX or f == StepInt.CONTINUOUS:
+            start += nv
         else:
             start += 1
     return start
 
 
+class PostureSpec(NamedTuple):
+    """What the compiled control step needs of a posture (a bound
+    :class:`~opfric.control.redundancy.Posture`).
+
+    Attributes:
+        q_rest: the rest configuration (nq,).
+        kp, kv: ``K_q`` [1/s^2] and ``D_q`` [1/s] per joint (nv,).
+        band: (2, nv): where the limit term engages below and above.
+        limit_gain: ``k_lim`` [1/s^2].
+        q_index: (nv,) int64: where each joint's coordinate is in ``q``.
+        continuous: (nv,) bool: the joints whose coordinate is a (cos, sin) pair.
+        threshold, max_damping: the inverse's damping rule (``epsilon``, ``mu``).
+    """
+
+    q_rest: FloatArray
+    kp: FloatArray
+    kv: FloatArray
+    band: FloatArray
+    limit_gain: float
+    q_index: IntArray
+    continuous: NDArray[np.bool_]
+    threshold: float
+    max_damping: float
+
+
 def pack_control_parameters(
-    y_d: FloatArray,
     kp: FloatArray,
     kv: FloatArray,
     compensation: CompensationSpec,
     dt: float,
     min_cos_pitch: float,
+    *,
+    nv: int,
+    nq: int,
+    posture: PostureSpec | None = None,
 ) -> FloatArray:
-    """The control step's parameter array (:class:`ControlParam`); unused fields are 0."""
-    n = y_d.shape[0]
-    params = np.zeros(control_param_start(ControlParam.END, n))
+    """The control step's parameter array (:class:`ControlParam`); unused fields are 0.
+
+    Args:
+        kp: Kp (dim, dim).
+        kv: Kv (dim, dim).
+        compensation: the friction term's parameters.
+        dt: the sample period [s].
+        min_cos_pitch: see :class:`TaskSpec`.
+        nv: the arm's joint velocities.
+        nq: the arm's configuration coordinates.
+        posture: the posture of a redundant arm, if any.
+    """
+    dim = kp.shape[0]
+    params = np.zeros(control_param_start(ControlParam.END, dim, nv, nq))
     fields: dict[int, FloatArray | float] = {
-        ControlParam.Y_D: y_d,
         ControlParam.KP: kp.ravel(),
         ControlParam.KV: kv.ravel(),
         ControlParam.FV: compensation.fv,
@@ -307,10 +391,22 @@ def pack_control_parameters(
         ControlParam.DT: dt,
         ControlParam.MIN_COS_PITCH: min_cos_pitch,
     }
+    if posture is not None:
+        fields.update(
+            {
+                ControlParam.POSTURE_KP: posture.kp,
+                ControlParam.POSTURE_KV: posture.kv,
+                ControlParam.POSTURE_BAND: posture.band.ravel(),
+                ControlParam.Q_REST: posture.q_rest,
+                ControlParam.LIMIT_GAIN: posture.limit_gain,
+                ControlParam.DAMPING_THRESHOLD: posture.threshold,
+                ControlParam.MAX_DAMPING: posture.max_damping,
+            }
+        )
     for field, value in fields.items():
         values = np.atleast_1d(np.asarray(value, dtype=np.float64))
         if values.size:
-            start = control_param_start(field, n)
+            start = control_param_start(field, dim, nv, nq)
             params[start : start + values.size] = values
     return params
 

@@ -187,11 +187,13 @@ class UnsupportedJointError(OpfricError):
 
 
 class RedundantRobotError(OpfricError):
-    """The task dimension differs from the number of joint velocities.
+    """The task's dimension does not fit the arm.
 
-    With more joints than the task has dimensions the arm is redundant (lock joints);
-    with fewer, the task asks for more than the arm can do (``advice`` says which task
-    of the right size to take instead).
+    With fewer joints than the task has dimensions, the task asks for more than the arm
+    can do (``advice`` says which task of the right size to take instead). With more, the
+    arm is redundant for the task: a controller needs a posture for the joint motions the
+    task leaves free, or the arm is made square by locking joints (``advice`` may name a
+    task of the arm's size).
     """
 
     def __init__(self, task_dim: int, nv: int, task: str, *, advice: str | None = None) -> None:
@@ -204,11 +206,14 @@ class RedundantRobotError(OpfricError):
                 + (advice or f"choose a task of dimension {nv}")
             )
         else:
+            free = nv - task_dim
+            joints = f"{free} joint{'s' if free > 1 else ''}"
             what = (
-                "only non-redundant arms (task dimension == nv) are supported: "
-                + (advice or "choose another task")
-                + f", or lock {nv - task_dim} joint{'s' if nv - task_dim > 1 else ''} with "
-                "load_robot(..., locked_joints=[...])"
+                f"the arm is redundant for it ({joints} of motion leave the output alone): "
+                "give the controller a posture for them, posture=opfric.Posture(q_rest, "
+                f"kp=..., kv=...), or make the arm square: lock {joints} with "
+                "load_robot(..., locked_joints=[...]) (--lock JOINT on the command line)"
+                + (f"; or {advice}" if advice else "")
             )
         super().__init__(
             f"{task} has dimension {task_dim} but the robot has nv = {nv} joint velocities; " + what
@@ -445,6 +450,11 @@ class OpfricWarning(UserWarning):
 class SaturationWarning(OpfricWarning):
     """A run clipped its torque to the effort limits on more than a set share of its
     samples: the loop it simulated is not the loop its controller was designed for."""
+
+
+class JointLimitWarning(OpfricWarning):
+    """A run reached a joint's position limit: the task (or the posture) drove the joint
+    there, and the simulated arm, which has no stop, went on past it."""
 
 
 class SaveWarning(OpfricWarning):

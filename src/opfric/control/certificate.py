@@ -48,6 +48,16 @@ coupled through ``M^-1``, and ``c2`` is smaller still when the joints' ``sigma0^
 :mod:`opfric.experiments.defaults`, 60/s asked per joint, ``c2_sharp`` = 22/s and ``c2``
 = 0.09/s. All three are right about what they state; only ``c2_sharp`` and ``c2`` are
 proven decay rates, and ``c2_sharp`` is the one to design with.
+
+Tracking and redundant arms (docs/theory.md, "Tracking" and "What the certificate and the
+margins cover"). The observer's part (``c2``, ``c2_sharp``, the discrete margins) lives in
+joint space and holds as it is for either. The task-coordinate form of ``V``, with the
+velocity error ``e = y_d' - J qd`` in place of ``J qd``, bounds the cross term by
+``c_t = ||J M^-1 Sigma0||`` and needs ``alpha > c_t^2 / (4 lambda_min(Kv) l_s)``
+(:attr:`Certificate.task_alpha_min`), with no upper bound. On a redundant arm
+``J' Kv J`` is singular: (14) does not apply, and the certificate does not hold; its
+reason says so, and that the task form covers the task and the observer but not the
+posture (nor a damped inverse, where the task's error dynamics gain a residual).
 """
 
 from __future__ import annotations
@@ -71,6 +81,7 @@ from .margins import PRESLIDING_MODE_LIMIT as PRESLIDING_MODE_LIMIT
 from .margins import DiscreteMargins as DiscreteMargins
 from .margins import discrete_margins as discrete_margins
 from .margins import margins_at
+from .redundancy import weighted_inverse
 
 __all__ = [
     "Certificate",
@@ -90,12 +101,16 @@ class Certificate:
             so Q is positive definite under the paper's (14)) and every discrete margin
             is within its limit (see the module docstring).
         reason: why it holds, or every condition that fails, with its numbers.
-        alpha_max: the bound (14) on alpha, as printed in the paper.
-        alpha_min: the bound above which Q is positive definite (see the module's note).
+        alpha_max: the bound (14) on alpha, as printed in the paper (``inf`` on a
+            redundant arm, whose task-coordinate form has none).
+        alpha_min: the bound above which Q is positive definite (see the module's note;
+            on a redundant arm, :attr:`task_alpha_min`).
         alpha: the alpha used for ``Q``: the one given, else the geometric mean of
             ``alpha_min`` and ``alpha_max`` when ``alpha_min < alpha_max``, else
-            ``alpha_max`` (the largest (14) allows: ``Q`` is then not positive definite).
-        Q: the 2x2 matrix with ``dV/dt <= -[|qd|, |ztilde|] Q [|qd|, |ztilde|]'``.
+            ``alpha_max`` (the largest (14) allows: ``Q`` is then not positive definite);
+            on a redundant arm the one given, else ``2 alpha_min``.
+        Q: the 2x2 matrix with ``dV/dt <= -[|qd|, |ztilde|] Q [|qd|, |ztilde|]'``; on a
+            redundant arm that of the task-coordinate form, with ``|e|`` for ``|qd|``.
         q_positive_definite: whether ``Q`` is positive definite at ``alpha``.
         c2: the observer's proven exponential rate as the paper states it [1/s]
             (``|ztilde| <= c1 exp(-c2 t)``).
@@ -105,6 +120,10 @@ class Certificate:
         presliding_mode_per_sample: ``sqrt(sigma0_i (M^-1)_ii) dt`` per joint [rad].
         warnings: one sentence per margin past its limit, naming the joint and a value
             that would work.
+        task_alpha_min: the bound of the task-coordinate form (module docstring),
+            ``c_t^2 / (4 lambda_min(Kv) l_s)``, ``c_t = ||J M^-1 Sigma0||``.
+        damping: ``lambda^2`` of a redundant arm's inverse at ``q`` (0 for a square task
+            and wherever no damping is due).
     """
 
     holds: bool
@@ -119,6 +138,8 @@ class Certificate:
     observer_gain_per_sample: FloatArray
     presliding_mode_per_sample: FloatArray
     warnings: list[str] = field(default_factory=list)
+    task_alpha_min: float = float("nan")
+    damping: float = 0.0
 
 
 def observer_rate(mass_matrix: FloatArray, sigma0: FloatArray, k0: FloatArray) -> float:
@@ -228,9 +249,10 @@ def certificate(
     Sigma0 and K0 come from the controller's observer
     (:meth:`~opfric.control.Compensation.observer_gains`); for a static compensation,
     pass the plant's ``friction`` and the ``k0`` an observer would use (and only then).
-    The Lyapunov part (14) is that of the resolved-acceleration law (7). Read
-    :attr:`Certificate.holds` and :attr:`Certificate.reason`: the module docstring says
-    what they mean.
+    The Lyapunov part (14) is that of the resolved-acceleration law (7), and holds for a
+    square task only (on a redundant arm ``holds`` is False and ``reason`` says what
+    covers what). Read :attr:`Certificate.holds` and :attr:`Certificate.reason`: the
+    module docstring says what they mean.
 
     Raises:
         InvalidInputError: no Sigma0/K0 to certify with, or both an observer and
@@ -255,18 +277,43 @@ def certificate(
     m_inv = np.linalg.inv(M)  # (n, n), small and once: not in the control loop
     s = np.diag(sigma0)
     lam_s = float(np.linalg.eigvalsh(s @ m_inv @ s).min())
-    jkj = J.T @ controller.kv @ J
-    lam_kv = float(np.linalg.eigvalsh(0.5 * (jkj + jkj.T)).min())
-    coupling = float(np.linalg.norm(J.T @ J @ m_inv @ s, 2))
+    task_coupling = float(np.linalg.norm(J @ m_inv @ s, 2))
+    lam_kv_task = float(np.linalg.eigvalsh(0.5 * (controller.kv + controller.kv.T)).min())
+    task_alpha_min = task_coupling**2 / (4.0 * lam_kv_task * lam_s)
     reasons = []
-    if lam_kv > 0.0:
-        alpha_max = 2.0 * np.sqrt(lam_s * lam_kv) / coupling
-        alpha_min = coupling**2 / (4.0 * lam_kv * lam_s)
+    damping = 0.0
+    if controller.redundant:
+        damping = weighted_inverse(J, M).damping
+        dim, nv = task.dim, robot.nv
+        # Q and alpha of the task-coordinate form, the one that applies
+        alpha_min, alpha_max = task_alpha_min, np.inf
+        lam_kv, coupling = lam_kv_task, task_coupling
+        reasons.append(
+            f"the arm is redundant ({dim} outputs, {nv} joints): J'Kv J is singular, so the "
+            "bound (14) of the joint-coordinate V does not apply; the task-coordinate form "
+            f"(alpha > task_alpha_min = {task_alpha_min:.3g}) covers the task error and the "
+            "observer, not the posture in the null space"
+        )
+        if damping > 0.0:
+            reasons.append(
+                f"the inverse is damped at q (lambda^2 = {damping:.3g}): the task's error "
+                "dynamics gain a residual that neither form covers"
+            )
     else:
-        alpha_max, alpha_min = 0.0, np.inf
-        reasons.append(f"J'Kv J is singular at q (smallest eigenvalue {lam_kv:.3g})")
-    a, alpha_reasons = _alpha_and_reasons(alpha, float(alpha_min), float(alpha_max))
-    reasons += alpha_reasons
+        jkj = J.T @ controller.kv @ J
+        lam_kv = float(np.linalg.eigvalsh(0.5 * (jkj + jkj.T)).min())
+        coupling = float(np.linalg.norm(J.T @ J @ m_inv @ s, 2))
+        if lam_kv > 0.0:
+            alpha_max = 2.0 * np.sqrt(lam_s * lam_kv) / coupling
+            alpha_min = coupling**2 / (4.0 * lam_kv * lam_s)
+        else:
+            alpha_max, alpha_min = 0.0, np.inf
+            reasons.append(f"J'Kv J is singular at q (smallest eigenvalue {lam_kv:.3g})")
+    if controller.redundant:
+        a = 2.0 * float(alpha_min) if alpha is None else positive_scalar("alpha", alpha)
+    else:
+        a, alpha_reasons = _alpha_and_reasons(alpha, float(alpha_min), float(alpha_max))
+        reasons += alpha_reasons
     Q = np.array([[lam_kv, -0.5 * coupling], [-0.5 * coupling, a * lam_s]])
     pd = bool(np.linalg.eigvalsh(Q).min() > 0)
     if not pd and not reasons:
@@ -295,4 +342,6 @@ def certificate(
         observer_gain_per_sample=margins.observer_gain_per_sample,
         presliding_mode_per_sample=margins.presliding_mode_per_sample,
         warnings=margins.warnings,
+        task_alpha_min=float(task_alpha_min),
+        damping=float(damping),
     )

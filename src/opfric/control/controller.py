@@ -1,8 +1,10 @@
-"""The resolved-acceleration pose controller (7), with a friction compensation."""
+"""The resolved-acceleration controller (7) with feed-forward, a friction compensation,
+and on a redundant arm a posture in the null space."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,6 +14,7 @@ from .._kernel_spec import (
     BACKENDS,
     REPRESENTATION_SINGULAR,
     RPY_PITCH,
+    PostureSpec,
     StepInt,
     StepRow,
     TaskKind,
@@ -21,15 +24,16 @@ from .._kernel_spec import (
 )
 from .._validation import FloatArray
 from ..exceptions import (
-    InvalidInputError,
     KinematicSingularityError,
     RepresentationSingularityError,
 )
+from ..references import BoundReference, Constant
 from ..tasks.base import Task, TaskState
 from ..tasks.pose import rpy_rate_matrix
 from .base import TaskSpaceController
 from .compensation import Compensation
 from .margins import MarginWarning
+from .redundancy import DAMPING_THRESHOLD, MAX_DAMPING, Posture, resolve_acceleration
 
 __all__ = ["BACKENDS", "MarginWarning", "ResolvedAccelerationController"]
 
@@ -39,24 +43,33 @@ _LARGEST = float(np.finfo(np.float64).max)  # the compiled step returns inf when
 class ResolvedAccelerationController(TaskSpaceController):
     """Resolved-acceleration control (7) plus a friction compensation, sampled every ``dt``.
 
-    At each sample, from one Pinocchio pass at the measured ``(q, v)``:
+    At each sample ``t_k = k dt`` of the controller's clock, from one Pinocchio pass at the
+    measured ``(q, v)`` and the reference ``y_d(t_k)`` with its two derivatives
+    (docs/theory.md, "Tracking"):
 
     .. math::
 
-        u &= J^{-1} (K_p \\tilde y - K_v J \\dot q - \\dot J \\dot q) \\\\
+        a &= \\ddot y_d + K_v (\\dot y_d - J \\dot q) + K_p \\tilde y,
+            \\qquad \\tilde y = y_d - h(q) \\\\
+        u &= J^{-1} (a - \\dot J \\dot q) \\\\
         \\tau &= M u + C \\dot q + g + \\tau_f
 
     where ``tau_f`` is the compensation's torque: ``Fv qd + Sigma0 zhat`` for the Dahl
     observer (7)-(9), ``Fv qd + Fc sign(qd)`` for (17), ``Fv qd`` for (18), zero for the
-    plain law. The compensation's state is then advanced once, over ``dt`` with ``u`` and
-    ``v`` held.
+    plain law. For a constant target (:meth:`set_target`) the feed-forward terms vanish
+    and this is (7). On a redundant arm (``task.dim < nv``) ``J^-1`` becomes the damped,
+    dynamically consistent inverse and the posture's joint acceleration ``u_0`` acts in
+    the null space (docs/theory.md, "Redundant arms"):
+    ``u = J^# (a - Jdot qd) + N u_0``
+    (:func:`~opfric.control.redundancy.resolve_acceleration`). The compensation's state is
+    then advanced once, over ``dt`` with ``u`` and ``v`` held.
 
     With the compiled backend the kernel is compiled (or loaded from numba's cache) when
     the controller is built, so that the first :meth:`step` after :meth:`reset` costs what
     the others do.
 
     Args:
-        task: the output y = h(q), with ``task.dim == robot.nv``.
+        task: the output y = h(q), with ``task.dim <= robot.nv``.
         kp: proportional gain Kp [1/s^2]: a scalar, a diagonal or a symmetric positive
             definite matrix.
         kv: derivative gain Kv [1/s], same forms.
@@ -68,9 +81,12 @@ class ResolvedAccelerationController(TaskSpaceController):
             compiled call (:mod:`opfric.control._kernel`); ``"numpy"`` runs it with
             NumPy operations, straight from the equations; ``"auto"`` (default) takes
             numba when it is installed and knows the task and compensation.
+        posture: required on a redundant arm, refused on a square one (see
+            :class:`~opfric.control.base.TaskSpaceController`).
 
     Raises:
         WrongTypeError: ``task`` is not a task or ``compensation`` not a compensation.
+        RedundantRobotError: a redundant arm without ``posture``.
         ChoiceError: ``backend`` is not one of :data:`BACKENDS`.
         InvalidInputError: ``backend="numba"`` for a task or compensation it does not
             know (a subclass with its own maths, a rotation-vector task, LuGre).
@@ -86,10 +102,11 @@ class ResolvedAccelerationController(TaskSpaceController):
         dt: float = 1e-3,
         check_margins: bool = True,
         backend: str = "auto",
+        posture: Posture | None = None,
     ) -> None:
         super().__init__(
             task, kp=kp, kv=kv, kv_space="task", compensation=compensation, dt=dt,
-            check_margins=check_margins,
+            check_margins=check_margins, posture=posture,
         )  # fmt: skip
         task_spec = self.task.kernel_spec()
         comp_spec = self.compensation.kernel_spec()
@@ -105,50 +122,79 @@ class ResolvedAccelerationController(TaskSpaceController):
         self._J6: FloatArray | None = None  # its frame Jacobian (Pinocchio's array)
         self._pose = False
         self._min_cos_pitch = 0.0
+        self._damping = 0.0  # lambda^2 of the last step's inverse (redundant arms)
         if self.backend == "numba":
             assert task_spec is not None  # checked by choose_backend
-            from . import _kernel
+            from . import _kernel, _redundancy_kernel
 
-            n = self.task.dim
-            self._kernel = _kernel.step_kernel
+            n, nv = self.task.dim, self.robot.nv
+            self._kernel: Callable[..., float] = (
+                _kernel.redundant_step_kernel if self.redundant else _kernel.step_kernel
+            )
+            self._scratch = np.zeros(_redundancy_kernel.work_size(nv, n))
             self._pose = task_spec.kind == TaskKind.POSE_RPY
             self._min_cos_pitch = task_spec.min_cos_pitch
-            self._ints = np.zeros(step_int_start(StepInt.END, n), dtype=np.int64)
+            self._ints = np.zeros(step_int_start(StepInt.END, n, nv), dtype=np.int64)
             self._ints[StepInt.TASK_KIND] = task_spec.kind
-            rows = step_int_start(StepInt.ROWS, n)
+            self._ints[StepInt.DIM] = n
+            rows = step_int_start(StepInt.ROWS, n, nv)
             self._ints[rows : rows + task_spec.rows.size] = task_spec.rows
-            self._tau: FloatArray = self._out[StepRow.TAU]
+            if self._posture is not None:
+                index = step_int_start(StepInt.Q_INDEX, n, nv)
+                self._ints[index : index + nv] = self._posture.q_index
+                continuous = step_int_start(StepInt.CONTINUOUS, n, nv)
+                self._ints[continuous : continuous + nv] = self._posture.continuous
+            self._tau: FloatArray = self._work[StepRow.TAU]
+            self._frames = np.zeros((4, 3, 3))  # the reference's frames, then its scratch
+            # before a reference is set, the warm-up's: y_d = 0 (the types of every one)
+            self._no_motion = Constant(np.zeros(n)).bind(self.task)
             self._pack()
             self._warm_up()
 
     def _pack(self) -> None:
-        """Gather what the compiled step reads: constants and the observer's live state."""
+        """Gather what the compiled step reads: constants, the reference's arrays and the
+        observer's live state."""
         if self.backend != "numba":
             return
         spec = self.compensation.kernel_spec()
         assert spec is not None  # checked by choose_backend
-        n = self.task.dim
-        y_d = self.y_desired if self.y_desired is not None else np.zeros(n)
+        robot = self.robot
+        posture = None
+        if self._posture is not None:
+            p = self._posture
+            posture = PostureSpec(
+                p.q_rest, p.kp, p.kv, p.band, p.posture.limit_gain, p.q_index, p.continuous,
+                DAMPING_THRESHOLD, MAX_DAMPING,
+            )  # fmt: skip
         self._ints[StepInt.COMPENSATION_KIND] = spec.kind
         self._params = pack_control_parameters(
-            y_d, self._kp, self._kv, spec, self.dt, self._min_cos_pitch
-        )
-        self._state = spec.state if spec.state is not None else np.zeros((2, n))
+            self._kp, self._kv, spec, self.dt, self._min_cos_pitch,
+            nv=robot.nv, nq=robot.nq, posture=posture,
+        )  # fmt: skip
+        self._state = spec.state if spec.state is not None else np.zeros((2, robot.nv))
+        data = (self._bound if self._bound is not None else self._no_motion).data
+        self._breaks, self._coef, self._points = data.breaks, data.coef, data.points
+        self._ints[StepInt.REFERENCE_KIND] = data.kind
+        self._frames[0:2] = data.frames
 
     def _warm_up(self) -> None:
         """One compiled step on scratch copies at the neutral configuration, so that the
         kernel is compiled (or loaded) for the argument types of the real steps."""
         robot = self.robot
-        terms = self._terms(robot.neutral(), np.zeros(robot.nv), self._frame_id)
-        self._kernel(
-            *terms, np.zeros(robot.nv), self._params, self._state.copy(), self._work.copy(),
-            self._ints.copy(),
-        )  # fmt: skip
+        q, v = robot.neutral(), np.zeros(robot.nv)
+        terms = self._terms(q, v, self._frame_id)
+        reference = (self._breaks, self._coef, self._points, self._frames.copy())
+        scratch = (self._params, self._state.copy(), self._work.copy(), self._ints.copy())
+        if self.redundant:
+            self._kernel(*terms, q, v, 0.0, *scratch, *reference, self._scratch.copy())
+        else:
+            self._kernel(*terms, v, 0.0, *scratch, *reference)
 
     # --- the control step ---------------------------------------------------------------
 
     def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
-        """One sample of (7): the torque [N m] for measured ``(q, v)``; advances the state.
+        """One sample of the law at the clock's time: the torque [N m] for measured
+        ``(q, v)``; advances the observer's state and the clock.
 
         Inputs are not validated here (this is the real-time path): pass contiguous
         float64 arrays of shape (nq,) and (nv,).
@@ -160,20 +206,31 @@ class ResolvedAccelerationController(TaskSpaceController):
                 returned (no new array); else a new array.
 
         Raises:
-            InvalidInputError: no target was set.
+            InvalidInputError: no reference (or target) was set.
             KinematicSingularityError: ``J`` is exactly singular at ``q`` (nothing is
-                advanced); a nearly singular one is :meth:`check_singularity`'s.
+                advanced but the clock); a nearly singular one is
+                :meth:`check_singularity`'s.
             RepresentationSingularityError: the pose task's pitch is at its singularity.
         """
-        if self.y_desired is None:
-            raise InvalidInputError("set_target(y_desired) must be called before step()")
+        bound = self._bound
+        if bound is None:
+            raise self._no_reference()
         if self.backend != "numba":
-            return self._step_numpy(q, v, self.y_desired, out)
+            return self._step_numpy(q, v, bound, out)
+        t = self._sample * self.dt
+        self._sample += 1
         position, rotation, J6, dJ6, M, nle = self._terms(q, v, self._frame_id)
-        status = self._kernel(
-            position, rotation, J6, dJ6, M, nle, v, self._params, self._state, self._work,
-            self._ints,
-        )  # fmt: skip
+        if self.redundant:
+            status = self._kernel(
+                position, rotation, J6, dJ6, M, nle, q, v, t, self._params, self._state,
+                self._work, self._ints, self._breaks, self._coef, self._points, self._frames,
+                self._scratch,
+            )  # fmt: skip
+        else:
+            status = self._kernel(
+                position, rotation, J6, dJ6, M, nle, v, t, self._params, self._state,
+                self._work, self._ints, self._breaks, self._coef, self._points, self._frames,
+            )  # fmt: skip
         self._status = status
         self._J6 = J6
         self._last_state = None
@@ -185,21 +242,28 @@ class ResolvedAccelerationController(TaskSpaceController):
         return out
 
     def _step_numpy(
-        self, q: FloatArray, v: FloatArray, y_d: FloatArray, out: FloatArray | None
+        self, q: FloatArray, v: FloatArray, bound: BoundReference, out: FloatArray | None
     ) -> FloatArray:
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
         state = self.task.evaluate(terms)
         J = state.jacobian
         jdot = state.jacobian_dot
         assert jdot is not None  # compute_terms always provides dJ/dt
+        y_d, y_d_dot, y_d_ddot = self._reference_now(bound)
         error = self.task.error(y_d, state.y)
-        rhs = self.kp @ error - self.kv @ (J @ v) - jdot @ v
-        try:
-            u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
-        except np.linalg.LinAlgError:
-            raise KinematicSingularityError(
-                np.asarray(q).tolist(), math.inf, self.task.max_condition
-            ) from None
+        # the task acceleration a - Jdot qd, a = y_d'' + Kv (y_d' - J qd) + Kp ytilde
+        rhs = y_d_ddot + self.kv @ (y_d_dot - J @ v) + self.kp @ error - jdot @ v
+        if self.redundant:
+            u = np.empty(self.robot.nv)
+            u0 = self._posture_acceleration(q, v)
+            self._damping = resolve_acceleration(J, terms.mass_matrix, rhs, u0, u)
+        else:
+            try:
+                u = np.asarray(np.linalg.solve(J, rhs), dtype=np.float64)
+            except np.linalg.LinAlgError:
+                raise KinematicSingularityError(
+                    np.asarray(q).tolist(), math.inf, self.task.max_condition
+                ) from None
         tau: FloatArray = terms.mass_matrix @ u + terms.nonlinear + self.compensation.torque(v)
         self._advance(v, u, state, error)
         return self._result(tau, out)
@@ -224,14 +288,22 @@ class ResolvedAccelerationController(TaskSpaceController):
             self._last_state = TaskState(self.last_output.copy(), Ja, None, geometric)
         return self._last_state
 
+    @property
+    def last_damping(self) -> float:
+        """``lambda^2`` of the last step's damped inverse (0 away from singularities and
+        for a square task; docs/theory.md, "The damping")."""
+        if self.redundant and self.backend == "numba":
+            return float(self._status) if self._status >= 0.0 else math.nan
+        return self._damping
+
     def check_singularity(self, q: FloatArray) -> None:
         """Raise :class:`SingularityError` if the last step's configuration is singular.
 
         The compiled backend first bounds the condition number cheaply
-        (``cond_2 <= n cond_1``); the SVD of :meth:`Task.check_singularity` runs only
-        when that bound does not settle it.
+        (``cond_2 <= n cond_1``) for a square task; the SVD of
+        :meth:`Task.check_singularity` runs only when that bound does not settle it.
         """
-        if self._dim * self._status <= self.task.max_condition:
+        if not self.redundant and self._dim * self._status <= self.task.max_condition:
             return  # the compiled step's bound settles it (NaN for the NumPy path: never)
         state = self.last_state
         if state is not None:

@@ -32,9 +32,12 @@ class DahlObserver(Compensation):
     acceleration command. Substituting into the plant (1)-(3) gives the error dynamics
     ``d/dt ztilde = -(Psi + K0 M^-1 Sigma0) ztilde`` (11), ``ztilde = zhat - z``.
 
-    Between samples, with ``qd = v`` and ``u`` held, (8)-(9) is the linear ODE
+    Between samples, with ``u`` held, the law's own model of the sample has the
+    velocity ``qd(t) = v + u t``; with ``qd`` in (8)-(9) taken at its mean over the sample,
+    ``v_m = v + u dt / 2`` (docs/theory.md, "The sampled observer"), they are the linear
+    ODE
 
-        dx/dt = -Psi x + b,    b = K0 u + Psi K0 v + v,
+        dx/dt = -Psi x + b,    b = K0 u + Psi K0 v_m + v_m,    Psi = Psi(v_m),
 
     and ``method="exact"`` uses its exact solution
     ``x+ = exp(-Psi dt) x + phi b``, ``phi = (1 - exp(-Psi dt)) / Psi`` (``-> dt`` as
@@ -139,17 +142,21 @@ class DahlObserver(Compensation):
         return result
 
     def advance(self, v: FloatArray, u: FloatArray, dt: float) -> None:
-        """Advance ``x`` over one sample of ``dt`` [s] with ``v`` [rad/s], ``u`` [rad/s^2] held.
+        """Advance ``x`` over one sample of ``dt`` [s] from velocity ``v`` [rad/s] with the
+        acceleration ``u`` [rad/s^2] held.
 
-        ``"exact"``: ``x+ = exp(-Psi dt) x + phi b``, ``b = K0 u + Psi K0 v + v``.
-        ``"euler"``: ``x+ = x + dt (K0 u - Psi (x - K0 v) + v)``.
+        ``"exact"``: ``x+ = exp(-Psi dt) x + phi b``, ``b = K0 u + Psi K0 v_m + v_m``,
+        ``Psi = Psi(v_m)``, ``v_m = v + u dt / 2``.
+        ``"euler"``: ``x+ = x + dt (K0 u - Psi (x - K0 v) + v)``, ``Psi = Psi(v)``.
         """
-        psi = self._psi_per_speed * np.abs(v)  # (n,) [1/s]
-        k0_v = self._k0 * v  # (n,) [rad]
         if self._method == "exact":
-            self._x[:] = relax(self._x, psi, self._k0 * u + psi * k0_v + v, dt)
+            v_mean = v + 0.5 * dt * u  # (n,) [rad/s]: the mean velocity over the sample
+            psi = self._psi_per_speed * np.abs(v_mean)  # (n,) [1/s]
+            b = self._k0 * u + (1.0 + psi * self._k0) * v_mean
+            self._x[:] = relax(self._x, psi, b, dt)
         else:
-            self._x += dt * (self._k0 * u - psi * (self._x - k0_v) + v)
+            psi = self._psi_per_speed * np.abs(v)
+            self._x += dt * (self._k0 * u - psi * (self._x - self._k0 * v) + v)
 
     def observer_gains(self) -> ObserverGains:
         """``(Sigma0, K0)`` of the error dynamics (11)."""

@@ -94,10 +94,14 @@ class LuGreObserver(Compensation):
         return result
 
     def advance(self, v: FloatArray, u: FloatArray, dt: float) -> None:
-        """Exact update of ``dx/dt = -a x + (K0 u + a K0 v + v)`` over ``dt``, v and u held."""
-        a = self._lugre.decay_rate(v)
+        """Exact update of ``dx/dt = -a x + (K0 u + a K0 v_m + v_m)`` over ``dt``, ``u``
+        held and the velocity at its mean over the sample, ``v_m = v + u dt / 2``,
+        ``a = a(v_m)``: the Dahl observer's update (docs/theory.md, "The sampled
+        observer")."""
+        v_mean = v + 0.5 * dt * u
+        a = self._lugre.decay_rate(v_mean)
         k0 = self._k0
-        self._x[:] = relax(self._x, a, k0 * u + a * k0 * v + v, dt)
+        self._x[:] = relax(self._x, a, k0 * u + (1.0 + a * k0) * v_mean, dt)
 
     def observer_gains(self) -> ObserverGains:
         """``(Sigma0, K0)``: at rest (``a(v) = 0``) its error dynamics are (11)'s."""

@@ -63,17 +63,33 @@ def instance(name: str, value: Any, kind: type | tuple[type, ...], expected: str
     return value
 
 
-def within_joint_limits(robot: Robot, q: FloatArray, name: str) -> None:
-    """Refuse a configuration with a bounded joint outside ``robot.position_limits``.
+def bounded_joints(robot: Robot) -> dict[str, list[Any]]:
+    """The joints with position limits, as plain data: ``names``, ``q_index`` (where each
+    one's coordinate is in ``q``), ``lower`` and ``upper`` [rad or m].
 
-    A joint whose lower and upper limits are equal (a URDF's way of giving none) or
-    which is continuous has no limit to check.
+    A joint whose lower and upper limits are equal (a URDF's way of giving none), whose
+    limits are not finite, or which is continuous has no limit.
     """
     lower, upper = robot.position_limits
+    out: dict[str, list[Any]] = {"names": [], "q_index": [], "lower": [], "upper": []}
     for i in range(1, robot.model.njoints):
         joint = robot.model.joints[i]
         if joint.nq != 1:
             continue
-        lo, hi, x = float(lower[joint.idx_q]), float(upper[joint.idx_q]), float(q[joint.idx_q])
-        if lo < hi and not lo - LIMIT_TOLERANCE <= x <= hi + LIMIT_TOLERANCE:
-            raise JointLimitError(name, str(robot.model.names[i]), x, lo, hi)
+        lo, hi = float(lower[joint.idx_q]), float(upper[joint.idx_q])
+        if lo < hi and math.isfinite(lo) and math.isfinite(hi):
+            out["names"].append(str(robot.model.names[i]))
+            out["q_index"].append(int(joint.idx_q))
+            out["lower"].append(lo)
+            out["upper"].append(hi)
+    return out
+
+
+def within_joint_limits(robot: Robot, q: FloatArray, name: str) -> None:
+    """Refuse a configuration with a bounded joint (:func:`bounded_joints`) outside
+    ``robot.position_limits``."""
+    limits = bounded_joints(robot)
+    for joint, i, lo, hi in zip(*limits.values(), strict=True):
+        x = float(q[i])
+        if not lo - LIMIT_TOLERANCE <= x <= hi + LIMIT_TOLERANCE:
+            raise JointLimitError(name, joint, x, lo, hi)

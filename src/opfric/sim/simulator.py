@@ -46,6 +46,7 @@ from ..exceptions import (
     DivergenceError,
     GainError,
     InvalidInputError,
+    JointLimitWarning,
     OutputPathError,
     SaturationWarning,
     SaveWarning,
@@ -58,7 +59,14 @@ from ..exceptions import (
 from ..friction.base import FrictionModel
 from ..robot import Robot
 from ..tasks.base import Task
-from ._checks import flag, instance, positive_number, substep_count, within_joint_limits
+from ._checks import (
+    bounded_joints,
+    flag,
+    instance,
+    positive_number,
+    substep_count,
+    within_joint_limits,
+)
 from .sensors import IdealSensor, Sensor
 from .trajectory import Trajectory
 
@@ -308,19 +316,21 @@ def _check_start(
     q0: ArrayLike,
     v0: ArrayLike | None,
     z0: ArrayLike | None,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The initial state ``(q, v, z)`` checked against the robot and the friction model,
-    and the controller's target."""
+    and that the controller has a reference."""
     if controller.robot is not robot and controller.robot.model.nv != robot.nv:
         raise ShapeError("controller", (controller.robot.nv,), f"a controller for nv = {robot.nv}")
-    y_desired = controller.y_desired
-    if y_desired is None:
-        raise InvalidInputError("the controller has no target: call controller.set_target(y_d)")
+    if controller.reference is None:
+        raise InvalidInputError(
+            "the controller has no target: call controller.set_target(y_d) or "
+            "controller.set_reference(reference)"
+        )
     q = robot.check_q(q0, "q0")
     within_joint_limits(robot, q, "q0")
     v = np.zeros(robot.nv) if v0 is None else robot.check_v(v0, "v0")
     z = friction.initial_state() if z0 is None else as_vector("z0", z0, friction.state_dim)
-    return q, v, z.copy(), y_desired
+    return q, v, z.copy()
 
 
 def _saturation_warning(traj: Trajectory, robot: Robot) -> SaturationWarning | None:
@@ -344,6 +354,20 @@ def _saturation_warning(traj: Trajectory, robot: Robot) -> SaturationWarning | N
     )
 
 
+def _joint_limit_warning(traj: Trajectory) -> JointLimitWarning | None:
+    """The warning for a run in which a joint reached a position limit."""
+    m = traj.metrics()
+    if not m.joint_limit_hit:
+        return None
+    return JointLimitWarning(
+        f"joint {' and '.join(map(repr, m.joint_limit_joints))} reached its position limit "
+        f"(first at t = {m.joint_limit_time:.4g} s); the simulated arm has no stop and went "
+        "on, a real one would not: move the target or the start away from the limit, or "
+        "on a redundant arm keep the joint off it with the posture (its q_rest, or "
+        "limit_gain= of opfric.Posture)"
+    )
+
+
 def simulate(
     robot: Robot,
     controller: TaskSpaceController,
@@ -364,21 +388,26 @@ def simulate(
 ) -> Trajectory:
     """Run the closed loop for ``duration`` seconds and return the :class:`Trajectory`.
 
-    The controller (whose target must be set) runs every ``controller.dt`` on what the
-    ``sensor`` gives it; its torque is clipped to ``robot.effort_limit`` when
-    ``torque_limit`` is on, and held until the next sample while the plant (the rigid arm
-    with ``friction``) is integrated (see the module docstring).
+    The controller (whose target or reference must be set) is reset at the start, so that
+    its clock starts with the run, and runs every ``controller.dt`` on what the ``sensor``
+    gives it; its torque is clipped to ``robot.effort_limit`` when ``torque_limit`` is on,
+    and held until the next sample while the plant (the rigid arm with ``friction``) is
+    integrated (see the module docstring). The trajectory records, per sample, the
+    reference the controller used (``y_desired``, its ``last_y_desired``), and the run's
+    settings the reference's points and times and the arm's joint limits.
 
     Every argument is checked before the run starts, ``out`` included (its folder must
     be writable), so a run is never computed only to find it cannot be saved. The file
     is written atomically (a temporary name, then renamed): ``out`` holds either its old
     content or the whole run. A run that clips its torque on more than
     :data:`SATURATION_WARNING` of its samples issues a
-    :class:`~opfric.exceptions.SaturationWarning`.
+    :class:`~opfric.exceptions.SaturationWarning`, one in which a joint reaches a position
+    limit a :class:`~opfric.exceptions.JointLimitWarning` (the plant has no stops: the run
+    goes on; :attr:`Metrics.joint_limit_time` says when).
 
     Args:
         robot: the plant's rigid-body model.
-        controller: a controller built on a task of ``robot``, target set.
+        controller: a controller built on a task of ``robot``, target or reference set.
         friction: the plant's friction model (the truth).
         q0: initial configuration, shape (nq,), inside the joint limits.
         duration: simulated time [s].
@@ -427,7 +456,7 @@ def simulate(
     if out is not None:
         instance("out", out, (str, os.PathLike), "file path (str or pathlib.Path)")
         check_output_path(out, what="trajectory")
-    q, v, z, y_desired = _check_start(robot, controller, friction, q0, v0, z0)
+    q, v, z = _check_start(robot, controller, friction, q0, v0, z0)
     plant = Plant(robot, friction, substeps=substeps, integrator=integrator, backend=backend)
     dt = controller.dt
     n_samples = math.floor(duration / dt + 1e-9) + 1
@@ -449,6 +478,7 @@ def simulate(
     rows_v = np.empty((n_samples, robot.nv))
     rows_tau = np.empty((n_samples, robot.nv))
     rows_y = np.empty((n_samples, task.dim))
+    rows_yd = np.empty((n_samples, task.dim))
     rows_z = np.empty((n_samples, friction.state_dim))
     rows_zh = np.empty((n_samples, controller.compensation.state_dim))
     rows_sat = np.zeros((n_samples, robot.nv), dtype=bool)
@@ -468,6 +498,7 @@ def simulate(
         "substeps": substeps,
         "integrator": integrator,
         "torque_limit": torque_limit,
+        "joint_limits": bounded_joints(robot),
         "q0": q.tolist(),
         **controller.settings(),
     }
@@ -479,16 +510,16 @@ def simulate(
             v=rows_v[:count].copy(),
             tau=rows_tau[:count].copy(),
             y=rows_y[:count].copy(),
-            y_desired=np.tile(y_desired, (count, 1)),
+            y_desired=rows_yd[:count].copy(),
             z=rows_z[:count].copy(),
             z_hat=rows_zh[:count].copy(),
             saturated=rows_sat[:count].copy(),
             settings=settings,
             status=status,
         )
-        saturation = _saturation_warning(traj, robot)
-        if saturation is not None:
-            warn(saturation)
+        for warning in (_saturation_warning(traj, robot), _joint_limit_warning(traj)):
+            if warning is not None:
+                warn(warning)
         return traj
 
     def stopped(
@@ -515,6 +546,7 @@ def simulate(
             y = controller.last_output if sensor.ideal else task.output(q)
             rows_t[k] = k * dt
             rows_q[k], rows_v[k], rows_y[k], rows_z[k] = q, v, y, z
+            rows_yd[k] = controller.last_y_desired
             rows_zh[k] = controller.last_z_hat
             finite = clip(tau, limit, rows_sat[k])
             rows_tau[k] = tau

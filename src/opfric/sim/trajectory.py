@@ -51,6 +51,12 @@ _FINITE_UNLESS_STOPPED = ("tau", "z", "z_hat")
 class Metrics:
     """Summary numbers of a run (window = the trailing ``window`` seconds).
 
+    The *motion* is the part of the run while the reference moves: from the first to the
+    last time of the reference's points (``settings["reference"]["times"]``, as
+    :func:`~opfric.simulate` records them), or for a run without them the samples from
+    the last one before ``y_desired`` first changes to the last one where it changes. A
+    constant target has no motion.
+
     Attributes:
         final_error: |y_d - y| at the last sample [m, rad] (norm over components).
         y_ss: mean output over the window, per component.
@@ -64,6 +70,15 @@ class Metrics:
             window: every sample of the last ``window`` seconds (of the whole run if it
             is shorter) has |y_d - y| < ``band``, so a run that only reaches the band
             near its end has not settled.
+        tracking_rms: the root mean square of |y_d(t) - y(t)| over the motion [m, rad]
+            (norm over components); ``nan`` without a motion.
+        tracking_max: the largest |y_d(t) - y(t)| over the motion; ``nan`` without one.
+        joint_limit_time: the first sample time at which a joint was at or past one of its
+            position limits [s] (``settings["joint_limits"]``, as
+            :func:`~opfric.simulate` records them); ``nan`` if none was, or the run does
+            not record its limits.
+        joint_limit_joints: the joints that reached a limit, in joint order (empty if
+            none did).
     """
 
     final_error: float
@@ -74,10 +89,22 @@ class Metrics:
     peak_torque: FloatArray
     saturated_fraction: float
     settled: bool
+    tracking_rms: float = float("nan")
+    tracking_max: float = float("nan")
+    joint_limit_time: float = float("nan")
+    joint_limit_joints: tuple[str, ...] = ()
+
+    @property
+    def joint_limit_hit(self) -> bool:
+        """Whether a joint reached one of its position limits during the run."""
+        return bool(self.joint_limit_joints)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (lists and floats), for JSON."""
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(self).items()}
+        return {
+            k: (v.tolist() if isinstance(v, np.ndarray) else list(v) if isinstance(v, tuple) else v)
+            for k, v in vars(self).items()
+        }
 
 
 def _numbers(name: str, value: Any, ndim: int) -> FloatArray:
@@ -231,6 +258,9 @@ class Trajectory:
         span = min(window, self.duration)  # a run shorter than the window: all of it
         settled = bool(np.isfinite(settling) and settling <= self.t[-1] - span + 1e-12)
         peak = np.abs(self.tau).max(axis=0)
+        moving = self.motion()
+        tracking = err_norm[moving]
+        limit_time, limit_joints = self._joint_limits()
         return Metrics(
             final_error=float(err_norm[-1]),
             y_ss=y_ss,
@@ -240,7 +270,52 @@ class Trajectory:
             peak_torque=peak,
             saturated_fraction=float(self.saturated.any(axis=1).mean()),
             settled=settled,
+            tracking_rms=float(np.sqrt(np.mean(tracking**2))) if tracking.size else math.nan,
+            tracking_max=float(tracking.max()) if tracking.size else math.nan,
+            joint_limit_time=limit_time,
+            joint_limit_joints=limit_joints,
         )
+
+    def motion(self) -> np.ndarray:
+        """Which samples are in the motion (see :class:`Metrics`), shape (N,), bool."""
+        times = self.settings.get("reference", {})
+        times = times.get("times") if isinstance(times, Mapping) else None
+        if isinstance(times, list | tuple) and len(times) >= 2:
+            try:
+                start, end = float(times[0]), float(times[-1])
+            except (TypeError, ValueError):
+                start, end = math.nan, math.nan
+            if math.isfinite(start) and math.isfinite(end):
+                return np.asarray((self.t >= start - 1e-12) & (self.t <= end + 1e-12))
+        mask = np.zeros(len(self), dtype=bool)
+        changes = np.flatnonzero(np.any(np.diff(self.y_desired, axis=0) != 0, axis=1))
+        if changes.size:
+            mask[changes[0] : changes[-1] + 2] = True
+        return mask
+
+    def _joint_limits(self) -> tuple[float, tuple[str, ...]]:
+        """When a joint first reached a limit, and which did (``settings["joint_limits"]``:
+        ``names``, ``q_index``, ``lower``, ``upper`` of the bounded joints)."""
+        limits = self.settings.get("joint_limits")
+        if not isinstance(limits, Mapping) or not len(self):
+            return math.nan, ()
+        try:
+            names = [str(n) for n in limits["names"]]
+            index = np.asarray(limits["q_index"], dtype=int)
+            lower = np.asarray(limits["lower"], dtype=float)
+            upper = np.asarray(limits["upper"], dtype=float)
+            angles = self.q[:, index]
+        except (KeyError, TypeError, ValueError, IndexError):
+            return math.nan, ()
+        if not len(names) == index.size == lower.size == upper.size:
+            return math.nan, ()
+        at_limit = (angles <= lower) | (angles >= upper)  # (N, bounded joints)
+        rows = np.flatnonzero(at_limit.any(axis=1))
+        if not rows.size:
+            return math.nan, ()
+        hits = np.asarray(at_limit.any(axis=0)).tolist()
+        joints = tuple(name for name, hit in zip(names, hits, strict=True) if hit)
+        return float(self.t[rows[0]]), joints
 
     # --- files --------------------------------------------------------------------------
 

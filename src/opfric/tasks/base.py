@@ -48,11 +48,17 @@ class TaskState:
 class Task(ABC):
     """Base class: an output of dimension ``dim`` of the robot's tip frame.
 
+    ``dim`` is at most ``robot.nv``; a task of fewer outputs than joints (a redundant arm)
+    is driven by a controller with a posture for the joint motions it leaves free.
+
     Args:
         robot: the arm.
         frame: the output frame; defaults to ``robot.tip``.
         max_condition: largest condition number of the Jacobian accepted before a
             configuration counts as singular.
+
+    Raises:
+        RedundantRobotError: the task has more outputs than the robot has joints.
     """
 
     #: indices of ``y`` that are angles (wrapped to (-pi, pi] in :meth:`error`)
@@ -67,7 +73,7 @@ class Task(ABC):
         self.max_condition = positive_scalar("max_condition", max_condition)
         if self.max_condition < 1:
             raise GainError("max_condition", max_condition, "a number >= 1 (as every cond(J))")
-        if self.dim != robot.nv:
+        if self.dim > robot.nv:
             raise RedundantRobotError(self.dim, robot.nv, repr(self), advice=self.size_advice())
         self._angular = np.array(self.angular, dtype=int)
 
