@@ -91,7 +91,7 @@ def test_layouts_tile_their_arrays(dim, nv, nq):
             assert spec.control_param_start(f, dim, nv, 0) == spec.control_param_start(
                 f, dim, nv, nq
             )
-    int_sizes = [1, 1, 1, 1, dim, dim, nv, nv]
+    int_sizes = [1, 1, 1, 1, 1, dim, dim, nv, nv]
     for f in spec.StepInt:
         assert spec.step_int_start(f, dim, nv) == _naive_start(int_sizes, f)
     # the matrices follow the rows without overlap, dim rows each

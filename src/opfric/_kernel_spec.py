@@ -229,19 +229,16 @@ def control_param_start(field: int, dim: int, nv: int, nq: int) -> int:
     ``END`` depends on ``nq``;
     ``control_param_start(ControlParam.END, dim, nv, nq)`` is the array's length.
     """
-    start = 0
-    for f in range(field):
-        if f == ControlParam.KP or f == ControlParam.KV:
-            start += dim * dim
-        elif f == ControlParam.POSTURE_BAND:
-            start += 2 * nv
-        elif f == ControlParam.Q_REST:
-            start += nq
-        elif f >= ControlParam.DT:  # the numbers from DT to MAX_DAMPING
-            start += 1
-        else:
-            start += nv
-    return start
+    # the sizes above, summed in closed form (a kernel calls this several times a step)
+    if field <= ControlParam.KV:
+        return field * dim * dim
+    start = 2 * dim * dim
+    if field <= ControlParam.POSTURE_BAND:
+        return start + (field - ControlParam.FV) * nv
+    start += (ControlParam.POSTURE_BAND - ControlParam.FV) * nv + 2 * nv
+    if field <= ControlParam.Q_REST:
+        return start + (field - ControlParam.DT)
+    return start + (ControlParam.Q_REST - ControlParam.DT) + nq
 
 
 class StepRow(IntEnum):
@@ -308,26 +305,24 @@ class StepInt(IntEnum):
     COMPENSATION_KIND = 1  #: a :class:`CompensationKind`, one number
     REFERENCE_KIND = 2  #: the bound reference's kind (``opfric.references._kernel``)
     DIM = 3  #: the task's dimension, one number
-    ROWS = 4  #: the world axes of a position task (dim,)
-    PIVOTS = 5  #: the LU pivots (dim,)
-    Q_INDEX = 6  #: where each joint's coordinate is in q (nv,) (the posture's)
-    CONTINUOUS = 7  #: 1 for a joint whose coordinate is a (cos, sin) pair (nv,)
-    END = 8  #: the array's length starts here
+    SAMPLE = 4  #: the clock: steps since reset; the step's time is ``SAMPLE * dt``
+    ROWS = 5  #: the world axes of a position task (dim,)
+    PIVOTS = 6  #: the LU pivots (dim,)
+    Q_INDEX = 7  #: where each joint's coordinate is in q (nv,) (the posture's)
+    CONTINUOUS = 8  #: 1 for a joint whose coordinate is a (cos, sin) pair (nv,)
+    END = 9  #: the array's length starts here
 
 
 def step_int_start(field: int, dim: int, nv: int) -> int:
     """Index where ``field`` (a :class:`StepInt`) starts, for a task of dimension ``dim``
     on ``nv`` joints: ``ROWS`` and ``PIVOTS`` hold ``dim`` numbers, ``Q_INDEX`` and
     ``CONTINUOUS`` ``nv``, the others one each."""
-    start = 0
-    for f in range(field):
-        if f == StepInt.ROWS or f == StepInt.PIVOTS:
-            start += dim
-        elif f == StepInt.Q_INDEX or f == StepInt.CONTINUOUS:
-            start += nv
-        else:
-            start += 1
-    return start
+    # the sizes above, summed in closed form (a kernel calls this several times a step)
+    if field <= StepInt.ROWS:
+        return field + 0  # an int, also for an IntEnum member
+    if field <= StepInt.Q_INDEX:
+        return StepInt.ROWS + (field - StepInt.ROWS) * dim
+    return StepInt.ROWS + 2 * dim + (field - StepInt.Q_INDEX) * nv
 
 
 class PostureSpec(NamedTuple):

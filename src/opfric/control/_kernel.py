@@ -15,8 +15,9 @@ exact observer update (8)-(9). Every kind, field and row it reads is named in
 (:meth:`ResolvedAccelerationController.step` with ``backend="numpy"``).
 
 The reference is passed as the arrays of its
-:class:`~opfric.references.ReferenceData` (``breaks``, ``coef``, ``points``) and one
-(4, 3, 3) array ``frames``: its two frames, then the evaluation's (2, 3, 3) scratch.
+:class:`~opfric.references.ReferenceData` in three: ``knots`` (the knot times beside the
+points, (K+1, 1 + dim)), ``coef``, and ``frames`` (4, 3, 3): its two frames, then the
+evaluation's (2, 3, 3) scratch.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ _int_start = njit(cache=True)(step_int_start)
 _matrix_start = njit(cache=True)(step_matrix_start)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu_factor(A: np.ndarray, lu: np.ndarray, piv: np.ndarray) -> bool:  # pragma: no cover
     """LU factorisation with partial pivoting of A into lu (row swaps in piv).
 
@@ -83,7 +84,7 @@ def _lu_factor(A: np.ndarray, lu: np.ndarray, piv: np.ndarray) -> bool:  # pragm
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu_solve(
     lu: np.ndarray, piv: np.ndarray, b: np.ndarray, x: np.ndarray
 ) -> None:  # pragma: no cover
@@ -109,7 +110,7 @@ def _lu_solve(
         x[i] = s / lu[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _condition_1(
     A: np.ndarray, lu: np.ndarray, piv: np.ndarray, col: np.ndarray
 ) -> float:  # pragma: no cover
@@ -136,7 +137,15 @@ def _condition_1(
     return norm_a * norm_inv
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _tick(params: np.ndarray, ints: np.ndarray, nv: int) -> float:  # pragma: no cover
+    """The step's time ``k dt`` on the controller's clock [s]; advances the clock ``k``."""
+    k = ints[StepInt.SAMPLE]
+    ints[StepInt.SAMPLE] = k + 1
+    return float(k * params[_param_start(ControlParam.DT, ints[StepInt.DIM], nv, 0)])
+
+
+@njit(cache=True, inline="always")
 def _task_output(
     position: np.ndarray, rotation: np.ndarray, J6: np.ndarray, dJ6: np.ndarray,
     v: np.ndarray, params: np.ndarray, work: np.ndarray, ints: np.ndarray,
@@ -213,10 +222,10 @@ def _task_output(
     return bool(abs(cp) >= params[_param_start(ControlParam.MIN_COS_PITCH, dim, nv, 0)])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _task_acceleration(
     t: float, v: np.ndarray, params: np.ndarray, work: np.ndarray, ints: np.ndarray,
-    breaks: np.ndarray, coef: np.ndarray, points: np.ndarray, frames: np.ndarray,
+    knots: np.ndarray, coef: np.ndarray, frames: np.ndarray,
 ) -> None:  # pragma: no cover  # fmt: skip
     """After :func:`_task_output`: the reference at ``t``, the error ``e = y_d - y``
     (angles wrapped) and the task acceleration
@@ -231,8 +240,8 @@ def _task_acceleration(
     kp0 = _param_start(ControlParam.KP, dim, nv, 0)
     kv0 = _param_start(ControlParam.KV, dim, nv, 0)
     evaluate_reference(
-        t, breaks, coef, points, ints[StepInt.REFERENCE_KIND], frames[0:2], frames[2:4],
-        work[StepRow.Y_D : StepRow.Y_D_DDOT + 1, :dim],
+        t, knots[:, 0], coef, knots[:, 1:], ints[StepInt.REFERENCE_KIND], frames[0:2],
+        frames[2:4], work[StepRow.Y_D : StepRow.Y_D_DDOT + 1, :dim],
     )  # fmt: skip
     wrap = ints[StepInt.TASK_KIND] == TaskKind.POSE_RPY
     for i in range(dim):
@@ -252,7 +261,7 @@ def _task_acceleration(
         rhs[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _torque(
     M: np.ndarray, nle: np.ndarray, v: np.ndarray, params: np.ndarray, state: np.ndarray,
     work: np.ndarray, ints: np.ndarray,
@@ -301,9 +310,9 @@ def _torque(
 @njit(cache=True, error_model="numpy")
 def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
     position: np.ndarray, rotation: np.ndarray, J6: np.ndarray, dJ6: np.ndarray,
-    M: np.ndarray, nle: np.ndarray, v: np.ndarray, t: float, params: np.ndarray,
-    state: np.ndarray, work: np.ndarray, ints: np.ndarray, breaks: np.ndarray,
-    coef: np.ndarray, points: np.ndarray, frames: np.ndarray,
+    M: np.ndarray, nle: np.ndarray, v: np.ndarray, params: np.ndarray, state: np.ndarray,
+    work: np.ndarray, ints: np.ndarray, knots: np.ndarray, coef: np.ndarray,
+    frames: np.ndarray,
 ) -> float:  # fmt: skip
     """One sample of (7)-(9) for a square task (``dim == nv``), tracking the reference.
 
@@ -317,15 +326,15 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         M: mass matrix, (n, n).
         nle: C(q, v) v + g(q), (n,).
         v: measured joint velocity.
-        t: the sample's time on the controller's clock [s].
         params: the :class:`~opfric._kernel_spec.ControlParam` fields.
         state: (2, n), the observer's x and v_last, updated in place.
         work: (rows, n): the :class:`~opfric._kernel_spec.StepRow` rows, then the
             :class:`~opfric._kernel_spec.StepMatrix` matrices, written.
-        ints: the :class:`~opfric._kernel_spec.StepInt` fields (pivots written).
-        breaks: the reference's knot times (K+1,) [s].
+        ints: the :class:`~opfric._kernel_spec.StepInt` fields (pivots written; the
+            clock ``SAMPLE`` read for the step's time ``SAMPLE * dt``, then advanced).
+        knots: the reference's knot times (column 0) [s] and its path coordinates at
+            them (the other columns), (K+1, 1 + dim).
         coef: its segments (K, 6, dim).
-        points: its path coordinates at the knots (K+1, dim).
         frames: (4, 3, 3): its frames ``R_c`` and ``R_ref``, then its scratch.
 
     Returns:
@@ -336,8 +345,9 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
         ``|cos(pitch)|`` is below the task's limit (the results are computed all the same).
     """
     n = v.shape[0]
+    t = _tick(params, ints, n)
     representation_ok = _task_output(position, rotation, J6, dJ6, v, params, work, ints)
-    _task_acceleration(t, v, params, work, ints, breaks, coef, points, frames)
+    _task_acceleration(t, v, params, work, ints, knots, coef, frames)
     ja0 = _matrix_start(StepMatrix.JACOBIAN, n)
     lu0 = _matrix_start(StepMatrix.LU, n)
     Ja, lu = work[ja0 : ja0 + n], work[lu0 : lu0 + n]
@@ -362,10 +372,9 @@ def step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
 @njit(cache=True, error_model="numpy")
 def redundant_step_kernel(  # pragma: no cover - compiled; checked against the NumPy path
     position: np.ndarray, rotation: np.ndarray, J6: np.ndarray, dJ6: np.ndarray,
-    M: np.ndarray, nle: np.ndarray, q: np.ndarray, v: np.ndarray, t: float,
-    params: np.ndarray, state: np.ndarray, work: np.ndarray, ints: np.ndarray,
-    breaks: np.ndarray, coef: np.ndarray, points: np.ndarray, frames: np.ndarray,
-    scratch: np.ndarray,
+    M: np.ndarray, nle: np.ndarray, q: np.ndarray, v: np.ndarray, params: np.ndarray,
+    state: np.ndarray, work: np.ndarray, ints: np.ndarray, knots: np.ndarray,
+    coef: np.ndarray, frames: np.ndarray, scratch: np.ndarray,
 ) -> float:  # fmt: skip
     """One sample of (7)-(9) for a task of ``dim < nv`` outputs, with a posture.
 
@@ -386,8 +395,9 @@ def redundant_step_kernel(  # pragma: no cover - compiled; checked against the N
     """
     nv, nq = v.shape[0], q.shape[0]
     dim = ints[StepInt.DIM]
+    t = _tick(params, ints, nv)
     representation_ok = _task_output(position, rotation, J6, dJ6, v, params, work, ints)
-    _task_acceleration(t, v, params, work, ints, breaks, coef, points, frames)
+    _task_acceleration(t, v, params, work, ints, knots, coef, frames)
     kq0 = _param_start(ControlParam.POSTURE_KP, dim, nv, nq)
     dq0 = _param_start(ControlParam.POSTURE_KV, dim, nv, nq)
     band0 = _param_start(ControlParam.POSTURE_BAND, dim, nv, nq)

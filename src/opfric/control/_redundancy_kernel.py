@@ -31,7 +31,7 @@ def work_size(n: int, m: int) -> int:
     return n * n + n * m + 2 * m * m + m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cholesky(A: np.ndarray, L: np.ndarray) -> bool:  # pragma: no cover - compiled
     """``A = L L'`` into the lower triangle of ``L``; False if ``A`` is not positive definite."""
     n = A.shape[0]
@@ -53,7 +53,7 @@ def _cholesky(A: np.ndarray, L: np.ndarray) -> bool:  # pragma: no cover - compi
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cholesky_solve(L: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover - compiled
     """``x <- (L L')^-1 x`` in place."""
     n = L.shape[0]
@@ -69,7 +69,7 @@ def _cholesky_solve(L: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover -
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _extreme_eigenvalues(E: np.ndarray) -> tuple[float, float]:  # pragma: no cover
     """Smallest and largest eigenvalue of the symmetric ``E`` (destroyed): cyclic Jacobi."""
     m = E.shape[0]
@@ -108,7 +108,7 @@ def _extreme_eigenvalues(E: np.ndarray) -> tuple[float, float]:  # pragma: no co
     return lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _factor(
     J: np.ndarray, M: np.ndarray, threshold: float, max_damping: float, work: np.ndarray
 ) -> float:  # pragma: no cover - compiled
@@ -167,7 +167,7 @@ def _factor(
     return lam2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def resolve_acceleration_kernel(
     J: np.ndarray, M: np.ndarray, r: np.ndarray, u0: np.ndarray, threshold: float,
     max_damping: float, work: np.ndarray, out: np.ndarray,
@@ -199,7 +199,7 @@ def resolve_acceleration_kernel(
     return lam2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def null_space_torque_kernel(
     J: np.ndarray, M: np.ndarray, tau0: np.ndarray, threshold: float, max_damping: float,
     work: np.ndarray, out: np.ndarray,
@@ -230,7 +230,7 @@ def null_space_torque_kernel(
     return lam2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def posture_acceleration_kernel(
     q: np.ndarray, v: np.ndarray, q_rest: np.ndarray, q_index: np.ndarray,
     continuous: np.ndarray, kp: np.ndarray, kv: np.ndarray, band: np.ndarray,

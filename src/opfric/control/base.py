@@ -127,7 +127,9 @@ class TaskSpaceController(ABC):
         #: the reference tracked (``None`` until one is set)
         self.reference: Reference | None = None
         self._bound: BoundReference | None = None
-        self._sample = 0  # the clock: steps since reset(); the next step's t is _sample * dt
+        # the clock: steps since reset(), the next step's time is k dt (a compiled law's
+        # is a view of its step's StepInt.SAMPLE, advanced by the kernel)
+        self._clock = np.zeros(1, dtype=np.int64)
         self._q_reset: FloatArray | None = None
         self._last_state: TaskState | None = None
         # results of the last step and scratch: the StepRow rows (joint rows of nv
@@ -162,7 +164,7 @@ class TaskSpaceController(ABC):
     def time(self) -> float:
         """The controller's clock [s]: the time of the next step, ``k dt`` after ``k``
         steps since :meth:`reset`."""
-        return self._sample * self.dt
+        return int(self._clock[0]) * self.dt
 
     # --- gains ----------------------------------------------------------------------------
 
@@ -292,7 +294,7 @@ class TaskSpaceController(ABC):
         qq = self.robot.check_q(q)
         vv = np.zeros(self.robot.nv) if v is None else self.robot.check_v(v)
         self._q_reset = qq
-        self._sample = 0
+        self._clock[0] = 0
         self.compensation.reset(vv, z_hat0)
         self._z_hat_row[:] = self._compensation.z_hat
         self._pack()
@@ -324,8 +326,9 @@ class TaskSpaceController(ABC):
         """The NumPy path: ``y_d``, ``y_d'``, ``y_d''`` at this sample's time (rows of a
         (3, dim) array), recorded; advances the clock."""
         out = self._reference_out
-        bound.evaluate(self._sample * self.dt, out)
-        self._sample += 1
+        k = int(self._clock[0])
+        bound.evaluate(k * self.dt, out)
+        self._clock[0] = k + 1
         self._reference_rows[:] = out
         return out
 

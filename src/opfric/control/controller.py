@@ -27,7 +27,7 @@ from ..exceptions import (
     KinematicSingularityError,
     RepresentationSingularityError,
 )
-from ..references import BoundReference, Constant
+from ..references import Constant
 from ..tasks.base import Task, TaskState
 from ..tasks.pose import rpy_rate_matrix
 from .base import TaskSpaceController
@@ -123,7 +123,8 @@ class ResolvedAccelerationController(TaskSpaceController):
         self._pose = False
         self._min_cos_pitch = 0.0
         self._damping = 0.0  # lambda^2 of the last step's inverse (redundant arms)
-        if self.backend == "numba":
+        self._compiled = self.backend == "numba"
+        if self._compiled:
             assert task_spec is not None  # checked by choose_backend
             from . import _kernel, _redundancy_kernel
 
@@ -137,6 +138,7 @@ class ResolvedAccelerationController(TaskSpaceController):
             self._ints = np.zeros(step_int_start(StepInt.END, n, nv), dtype=np.int64)
             self._ints[StepInt.TASK_KIND] = task_spec.kind
             self._ints[StepInt.DIM] = n
+            self._clock = self._ints[StepInt.SAMPLE : StepInt.SAMPLE + 1]  # the kernel's
             rows = step_int_start(StepInt.ROWS, n, nv)
             self._ints[rows : rows + task_spec.rows.size] = task_spec.rows
             if self._posture is not None:
@@ -173,9 +175,14 @@ class ResolvedAccelerationController(TaskSpaceController):
         )  # fmt: skip
         self._state = spec.state if spec.state is not None else np.zeros((2, robot.nv))
         data = (self._bound if self._bound is not None else self._no_motion).data
-        self._breaks, self._coef, self._points = data.breaks, data.coef, data.points
         self._ints[StepInt.REFERENCE_KIND] = data.kind
         self._frames[0:2] = data.frames
+        # the knot times beside the points: one array (one argument fewer to dispatch)
+        knots = np.ascontiguousarray(np.column_stack((data.breaks, data.points)))
+        # the kernel's arguments after the measurements, in order (one tuple: fewer reads)
+        self._args = (
+            self._params, self._state, self._work, self._ints, knots, data.coef, self._frames,
+        )  # fmt: skip
 
     def _warm_up(self) -> None:
         """One compiled step on scratch copies at the neutral configuration, so that the
@@ -183,12 +190,13 @@ class ResolvedAccelerationController(TaskSpaceController):
         robot = self.robot
         q, v = robot.neutral(), np.zeros(robot.nv)
         terms = self._terms(q, v, self._frame_id)
-        reference = (self._breaks, self._coef, self._points, self._frames.copy())
-        scratch = (self._params, self._state.copy(), self._work.copy(), self._ints.copy())
+        params, state, work, ints, *reference = self._args
+        scratch = (params, state.copy(), work.copy(), ints.copy(), *reference[:-1])  # knots, coef
+        frames = self._frames.copy()
         if self.redundant:
-            self._kernel(*terms, q, v, 0.0, *scratch, *reference, self._scratch.copy())
+            self._kernel(*terms, q, v, *scratch, frames, self._scratch.copy())
         else:
-            self._kernel(*terms, v, 0.0, *scratch, *reference)
+            self._kernel(*terms, v, *scratch, frames)
 
     # --- the control step ---------------------------------------------------------------
 
@@ -212,25 +220,17 @@ class ResolvedAccelerationController(TaskSpaceController):
                 :meth:`check_singularity`'s.
             RepresentationSingularityError: the pose task's pitch is at its singularity.
         """
-        bound = self._bound
-        if bound is None:
+        if not self._compiled:
+            return self._step_numpy(q, v, out)
+        if self._bound is None:
             raise self._no_reference()
-        if self.backend != "numba":
-            return self._step_numpy(q, v, bound, out)
-        t = self._sample * self.dt
-        self._sample += 1
         position, rotation, J6, dJ6, M, nle = self._terms(q, v, self._frame_id)
         if self.redundant:
             status = self._kernel(
-                position, rotation, J6, dJ6, M, nle, q, v, t, self._params, self._state,
-                self._work, self._ints, self._breaks, self._coef, self._points, self._frames,
-                self._scratch,
-            )  # fmt: skip
+                position, rotation, J6, dJ6, M, nle, q, v, *self._args, self._scratch
+            )
         else:
-            status = self._kernel(
-                position, rotation, J6, dJ6, M, nle, v, t, self._params, self._state,
-                self._work, self._ints, self._breaks, self._coef, self._points, self._frames,
-            )  # fmt: skip
+            status = self._kernel(position, rotation, J6, dJ6, M, nle, v, *self._args)
         self._status = status
         self._J6 = J6
         self._last_state = None
@@ -241,9 +241,10 @@ class ResolvedAccelerationController(TaskSpaceController):
         out[:] = self._tau
         return out
 
-    def _step_numpy(
-        self, q: FloatArray, v: FloatArray, bound: BoundReference, out: FloatArray | None
-    ) -> FloatArray:
+    def _step_numpy(self, q: FloatArray, v: FloatArray, out: FloatArray | None) -> FloatArray:
+        bound = self._bound
+        if bound is None:
+            raise self._no_reference()
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
         state = self.task.evaluate(terms)
         J = state.jacobian

@@ -39,14 +39,14 @@ _SERIES_SMALL = 0.1  # below this angle [rad] the SO(3) coefficients use their s
 _SERIES_LOG = 0.2  # the same for the coefficients of Jlog3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cross(
     a0: float, a1: float, a2: float, b0: float, b1: float, b2: float
 ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exp_coefficients(t: float) -> tuple[float, float, float, float, float]:  # pragma: no cover
     """``A = sin t / t``, ``B = (1 - cos t) / t^2``, ``C = (t - sin t) / t^3`` and
     ``B1 = B'(t) / t``, ``C1 = C'(t) / t``, with their series below 0.1 rad."""
@@ -70,7 +70,7 @@ def exp_coefficients(t: float) -> tuple[float, float, float, float, float]:  # p
     return a, b, c, b1, c1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log_coefficients(t: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """``a(t) = 1/t^2 - (1 + cos t) / (2 t sin t)`` of ``Jlog3`` and ``a1 = a'(t) / t``,
     with their series below 0.2 rad (``a -> 1/12``, ``a1 -> 1/360``)."""
@@ -89,7 +89,7 @@ def log_coefficients(t: float) -> tuple[float, float]:  # pragma: no cover - com
     return a, a1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment(t: float, breaks: np.ndarray) -> int:  # pragma: no cover - compiled
     """The segment ``i`` with ``breaks[i] <= t < breaks[i + 1]`` (bisection); -1 before
     the first knot, K at or after the last one."""
@@ -108,7 +108,7 @@ def _segment(t: float, breaks: np.ndarray) -> int:  # pragma: no cover - compile
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def evaluate_path(
     t: float, breaks: np.ndarray, coef: np.ndarray, points: np.ndarray, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
@@ -131,7 +131,7 @@ def evaluate_path(
         out[2, d] = ((20.0 * c5 * tau + 12.0 * c4) * tau + 6.0 * c3) * tau + 2.0 * c2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def chart_rotation(
     phi0: float, phi1: float, phi2: float, base: np.ndarray, rotation: np.ndarray
 ) -> None:  # pragma: no cover - compiled
@@ -155,7 +155,7 @@ def chart_rotation(
         rotation[i, 2] = r0 * e02 + r1 * e12 + r2 * e22
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _body_rates(
     p0: float, p1: float, p2: float, d0: float, d1: float, d2: float,
     a0: float, a1: float, a2: float,
@@ -186,7 +186,7 @@ def _body_rates(
     return w0, w1, w2, g0, g1, g2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log3(rotation: np.ndarray) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """The rotation vector of ``rotation`` (angle below pi; the caller keeps away from pi)."""
     v0 = 0.5 * (rotation[2, 1] - rotation[1, 2])
@@ -199,7 +199,7 @@ def log3(rotation: np.ndarray) -> tuple[float, float, float]:  # pragma: no cove
     return f * v0, f * v1, f * v2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _to_rotation_vector(
     rotation: np.ndarray, reference: np.ndarray, w0: float, w1: float, w2: float,
     g0: float, g1: float, g2: float, out: np.ndarray, work: np.ndarray,
@@ -237,7 +237,7 @@ def _to_rotation_vector(
     out[2, 5] = g2 + 0.5 * y2 + a * yy2 + 0.5 * u2 + a1 * td * xx2 + a * (m2 + n2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rpy_angles(rotation: np.ndarray) -> tuple[float, float, float]:  # pragma: no cover
     """Roll, pitch, yaw of ``R = Rz(yaw) Ry(pitch) Rx(roll)``, as Pinocchio 4 computes them."""
     yaw = math.atan2(rotation[1, 0], rotation[0, 0])
@@ -249,7 +249,7 @@ def rpy_angles(rotation: np.ndarray) -> tuple[float, float, float]:  # pragma: n
     return roll, pitch, yaw
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _to_rpy(
     rotation: np.ndarray, w0: float, w1: float, w2: float, g0: float, g1: float, g2: float,
     out: np.ndarray,
@@ -280,7 +280,7 @@ def _to_rpy(
     out[2, 5] = (cy * h0 + sy * h1) * sp / cp + h2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def evaluate_reference(
     t: float, breaks: np.ndarray, coef: np.ndarray, points: np.ndarray, kind: int,
     frames: np.ndarray, work: np.ndarray, out: np.ndarray,
