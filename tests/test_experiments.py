@@ -137,10 +137,15 @@ def test_default_plane_of_a_two_link_arm(pelican):
     assert defaults.default_task(pelican).axes == "xz"
 
 
-def test_no_default_task_for_a_redundant_arm():
+def test_a_redundant_arm_gets_a_pose_task_and_the_scenario_a_posture():
     panda = opfric.load_robot("panda")
-    with pytest.raises(InvalidInputError, match=r"no default task .* nv = 9"):
-        defaults.default_task(panda)
+    task = defaults.default_task(panda)
+    assert isinstance(task, opfric.PoseTask) and (task.dim, panda.nv) == (6, 9)
+    one = opfric.load_robot(
+        "z1", tip="link06", locked_joints=[f"joint{i}" for i in range(2, 7)] + ["jointGripper"]
+    )
+    with pytest.raises(InvalidInputError, match=r"no default task .* nv = 1"):
+        defaults.default_task(one)
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@
     opfric reproduce [--out DIR] [--sensor ideal|encoder] [--json] [--duration S]
     opfric simulate --robot NAME_OR_URDF --compensation none|viscous|coulomb|dahl
                     [--target Y...] [--start Y... | --q0 Q...] [--duration S] [--dt S]
-                    [--out run.npz] [--plot run.png] ...
+                    [--move-time S] [--out run.npz] [--plot run.png] ...
     opfric play run.npz [--html out.html] [--speed X]
     opfric bench [--json out.json] [--quick]
 
@@ -160,9 +160,10 @@ class _RunFiles:
         from .viz.plots import observer_error_figure, run_figure, save_figure
 
         robot = self.scenario.robot
+        move = f", the move in {r.move_time:g} s" if r.move_time is not None else ""
         fig = run_figure(
             r.trajectory,
-            title=f"{COMPENSATION_LABELS[r.compensation]}, {r.sensor} sensor",
+            title=f"{COMPENSATION_LABELS[r.compensation]}, {r.sensor} sensor{move}",
             reported=r.reported.y if r.reported is not None else None,
             joint_names=robot.joint_names,
             effort_limit=robot.effort_limit,
@@ -170,7 +171,7 @@ class _RunFiles:
         self.written.append(save_figure(fig, self.out / f"{r.name}.png"))
         if r.observer_check is not None:
             fig = observer_error_figure(
-                r.trajectory, r.observer_check, title=f"observer error, {r.sensor} sensor"
+                r.trajectory, r.observer_check, title=f"observer error, {r.sensor} sensor{move}"
             )
             self.written.append(save_figure(fig, self.out / f"{r.name}_observer.png"))
         if not self.data:
@@ -189,14 +190,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ._files import write_text
     from .experiments import (
         SENSORS,
+        TRACKING_MOVE_TIME,
         format_table,
+        format_tracking_table,
         paper_scenario,
         results_json,
         run_paper_experiments,
     )
     from .experiments.report import velocity_description, verdict
     from .experiments.scenario import COMPENSATIONS
-    from .viz.plots import save_figure, summary_figure
+    from .viz.plots import save_figure, summary_figure, tracking_figure
 
     text: TextIO = sys.stderr if args.json else sys.stdout
     out = Path(args.out)
@@ -207,7 +210,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenario = paper_scenario(duration=args.duration)
         if "encoder" in sensors:
             scenario.sensor("encoder", **options)  # a bad --cutoff fails now, not at run 5
-    total = len(sensors) * len(COMPENSATIONS)
+    tracking = None if args.no_tracking else TRACKING_MOVE_TIME
+    total = len(sensors) * len(COMPENSATIONS) * (1 if tracking is None else 2)
     if "encoder" in sensors:
         print(
             f"encoder velocity: {velocity_description(args.velocity, args.cutoff)}",
@@ -227,17 +231,28 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             sensors=sensors,
             progress=lambda line: print(line, file=sys.stderr, flush=True),
             on_result=finished,
+            tracking=tracking,
             **options,
         )
     except (KeyboardInterrupt, SimulationError) as exc:
         stopped = exc  # keep what is finished, then say so
-    if results:
-        table = format_table(results, scenario, velocity=args.velocity, cutoff_hz=args.cutoff)
+    paper = [r for r in results if not r.tracking]
+    moves = [r for r in results if r.tracking]
+    if paper:
+        table = format_table(paper, scenario, velocity=args.velocity, cutoff_hz=args.cutoff)
+        if moves:
+            table += "\n\n" + format_tracking_table(moves, scenario)
         print(table, file=text)
         if not args.no_data:
             files.written.append(write_text(out / "table.txt", table + "\n", what="table"))
         title = "The paper's experiment on the simulated Pelican: error and ripple per controller"
-        files.written.append(save_figure(summary_figure(results, title=title), out / "summary.png"))
+        files.written.append(save_figure(summary_figure(paper, title=title), out / "summary.png"))
+    if moves:
+        title = (
+            f"The paper's move in {moves[0].move_time:g} s along a minimum-jerk path: "
+            "tracking error per controller"
+        )
+        files.written.append(save_figure(tracking_figure(moves, title=title), out / "tracking.png"))
     print(f"\nwrote {len(files.written)} files to {out}/", file=text)
     if args.json:
         print(json.dumps(results_json(results)))
@@ -273,6 +288,7 @@ _SIMULATE_FLAGS = {
     "cutoff_hz": "--cutoff",
     "locked_joints": "--lock",
     "tip": "--tip",
+    "move_time": "--move-time",
 }
 
 
@@ -313,7 +329,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     caught: list[warnings.WarningMessage] = []
     try:
         with flags(names), _passing_warnings(caught):
-            traj = scen.run(args.compensation, sensor=args.sensor, out=args.out, **sensor_options)
+            traj = scen.run(
+                args.compensation,
+                sensor=args.sensor,
+                out=args.out,
+                move_time=args.move_time,
+                **sensor_options,
+            )
     except SimulationError as exc:
         if args.out and exc.trajectory is not None and exc.save_error is None:
             exc.add_note(f"the {len(exc.trajectory)} samples computed are saved in {args.out}")
@@ -334,6 +356,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"  y(0)            {_fmt(traj.y[0])}",
         f"  y_d             {_fmt(scen.target)}",
         f"  y(end)          {_fmt(traj.y[-1])}",
+        *_simulate_extra_lines(scen, traj, m, args.move_time),
         f"  final error     |y_d - y| = {m.final_error:.3g}",
         f"  last 1 s        y_ss = {_fmt(m.y_ss)}, rel. error = {_fmt(m.rel_err, '.3g')}, "
         f"ripple = {_fmt(m.ripple, '.2g')}",
@@ -356,6 +379,36 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         lines.append(f"  plot            {args.plot}")
     print("\n".join(lines))
     return EXIT_FAILED if outcome.failed or not saved else EXIT_OK
+
+
+def _simulate_extra_lines(scen: Any, traj: Any, m: Any, move_time: float | None) -> list[str]:
+    """``opfric simulate``'s lines about the reference, the posture and the joint limits."""
+    lines = []
+    if move_time is not None:
+        lines.append(
+            f"  reference       the move in {move_time:g} s along the minimum-jerk path, then held"
+        )
+        lines.append(
+            f"  tracking        |y_d(t) - y| while it moves: RMS = {m.tracking_rms:.3g}, max = "
+            f"{m.tracking_max:.3g}"
+        )
+    posture = scen.posture()
+    if posture is not None:
+        task, robot = scen.task, scen.robot
+        lines.append(
+            f"  posture         the arm is redundant ({task.dim} outputs, {robot.nv} joints): "
+            f"the start configuration in the null space, kp = {posture.kp[0]:g}, kv = "
+            f"{posture.kv[0]:g}, limit spring {posture.limit_gain:g} within "
+            f"{posture.limit_margin:g} of a limit (--lock JOINT makes the arm square)"
+        )
+    if m.joint_limit_hit:
+        lines.append(
+            f"  joint limits    reached by {', '.join(map(repr, m.joint_limit_joints))}, first "
+            f"at t = {m.joint_limit_time:.3f} s (the simulated arm has no stop)"
+        )
+    elif traj.settings.get("joint_limits", {}).get("names"):
+        lines.append("  joint limits    none reached")
+    return lines
 
 
 def _locks(specs: Sequence[str] | None) -> dict[str, float | None]:
@@ -454,9 +507,11 @@ def _register_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         "reproduce",
         help="the paper's experiments on the bundled Pelican arm",
         description="Run the paper's Section V experiment (four controllers, ideal and "
-        "encoder sensors), print the table beside the paper's numbers, and write per run "
-        "the trajectory (.npz), its figure, the observer-error figure, an HTML player, and "
-        "at the end the table (table.txt) and a summary figure. Each run's files are "
+        "encoder sensors), print the table beside the paper's numbers, then the tracking "
+        "experiment (the same laws, the same move made in 1 s along a minimum-jerk path) "
+        "and its table of tracking errors, and write per run the trajectory (.npz), its "
+        "figure, the observer-error figure, an HTML player, and at the end the tables "
+        "(table.txt), a summary figure and a tracking figure. Each run's files are "
         "written when it finishes: Ctrl-C keeps the finished runs (exit 130).",
     )
     rep.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out/)")
@@ -473,6 +528,12 @@ def _register_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         "--no-data",
         action="store_true",
         help="write the figures only (no .npz, no .html, no table.txt)",
+    )
+    rep.add_argument(
+        "--no-tracking",
+        action="store_true",
+        help="the paper's experiment only, without the tracking experiment (the same move "
+        "made in 1 s along a minimum-jerk path)",
     )
     _add_sensor_options(rep)
     rep.set_defaults(handler=_cmd_reproduce)
@@ -529,6 +590,13 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
         "--k0", nargs="+", type=float, help="K0 [s rad/(kg m^2)]: one value or one per joint"
     )
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
+    sim.add_argument(
+        "--move-time",
+        type=float,
+        metavar="S",
+        help="move from the start to the target along a minimum-jerk path in S seconds "
+        "(default: the target as a constant from t = 0)",
+    )
     sim.add_argument("--dt", type=float, metavar="S", help="sampling period [s]")
     sim.add_argument("--sensor", choices=SENSORS, default="ideal", help="default: ideal")
     _add_sensor_options(sim)

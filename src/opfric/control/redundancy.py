@@ -42,6 +42,7 @@ __all__ = [
     "WeightedInverse",
     "damping",
     "damping_rule",
+    "default_posture",
     "null_space_torque",
     "resolve_acceleration",
     "weighted_inverse",
@@ -52,6 +53,13 @@ __all__ = [
 DAMPING_THRESHOLD = 1e-2
 #: ``lambda / sigma_max`` at a singularity (``sigma_min = 0``)
 MAX_DAMPING = 1e-2
+#: the gains of :func:`default_posture`: ``K_q`` [1/s^2] and ``D_q`` [1/s] on every joint
+POSTURE_KP = 10.0
+POSTURE_KV = 6.0
+#: its joint-limit spring ``k_lim`` [1/s^2], and the margin [rad] from each limit where it
+#: engages, at most a quarter of the joint's range
+POSTURE_LIMIT_GAIN = 100.0
+POSTURE_LIMIT_MARGIN = 0.2
 
 
 def damping_rule(sigma_min: float, sigma_max: float, threshold: float, max_damping: float) -> float:
@@ -404,6 +412,37 @@ class BoundPosture:
 
     def __repr__(self) -> str:
         return f"BoundPosture({self.posture!r}, {self.robot!r})"
+
+
+def default_posture(robot: Robot, q_rest: ArrayLike) -> Posture:
+    """The posture opfric gives a redundant arm when none is given (the command line's):
+    ``q_rest`` with ``K_q`` = :data:`POSTURE_KP`, ``D_q`` = :data:`POSTURE_KV` on every
+    joint (the poles of ``s^2 + 6 s + 10``, -3 +- 1j per second, for the self-motion), and
+    the joint-limit spring :data:`POSTURE_LIMIT_GAIN` engaging
+    ``min(POSTURE_LIMIT_MARGIN, range / 4)`` from each limit.
+
+    Raises:
+        ShapeError, InvalidInputError: ``q_rest`` is not a configuration of ``robot``
+            inside its limits.
+    """
+    lower, upper = robot.position_limits
+    model = robot.model
+    ranges = [
+        float(upper[model.joints[j].idx_q] - lower[model.joints[j].idx_q])
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 1
+    ]
+    bounded = [r for r in ranges if np.isfinite(r) and r > 0]
+    margin = min([POSTURE_LIMIT_MARGIN, *(0.25 * r for r in bounded)])
+    posture = Posture(
+        q_rest,
+        kp=POSTURE_KP,
+        kv=POSTURE_KV,
+        limit_gain=POSTURE_LIMIT_GAIN,
+        limit_margin=margin,
+    )
+    posture.bind(robot)  # q_rest checked against the arm now
+    return posture
 
 
 def _full(value: FloatArray, size: int) -> FloatArray:

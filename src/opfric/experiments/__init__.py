@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from .diagnosis import Diagnosis, diagnose, measured_velocity
 from .paper import (
+    TRACKING_MOVE_TIME,
     ExperimentResult,
     ObserverCheck,
     Reported,
@@ -19,7 +20,7 @@ from .paper import (
     paper_scenario,
     run_paper_experiments,
 )
-from .report import format_table, results_json
+from .report import format_table, format_tracking_table, results_json
 from .scenario import (
     COMPENSATION_LABELS,
     COMPENSATIONS,
@@ -35,6 +36,7 @@ __all__ = [
     "COMPENSATION_LABELS",
     "PLANT_FRICTIONS",
     "SENSORS",
+    "TRACKING_MOVE_TIME",
     "VELOCITY_ESTIMATES",
     "Diagnosis",
     "ExperimentResult",
@@ -44,6 +46,7 @@ __all__ = [
     "build_scenario",
     "diagnose",
     "format_table",
+    "format_tracking_table",
     "measured_velocity",
     "observer_check",
     "paper_scenario",

@@ -14,8 +14,9 @@ not identified values:
 - gains: ``Kp = KP``, ``Kv = KV`` on every component, and the observer gain ``K0`` that
   gives each joint the error decay :data:`OBSERVER_RATE` at the start
   (:func:`~opfric.control.observer_gains_for_rate`);
-- task: :class:`~opfric.PoseTask` (position + roll-pitch-yaw) for a 6-DOF arm,
-  :class:`~opfric.PositionTask` on ``"xyz"`` for 3 DOF, and for 2 DOF on the two world
+- task: :class:`~opfric.PoseTask` (position + roll-pitch-yaw) for an arm of 6 or more
+  joints (redundant beyond 6: the controllers then need a posture),
+  :class:`~opfric.PositionTask` on ``"xyz"`` for 3 to 5, and for 2 DOF on the two world
   axes of the plane of motion (the revolute joints' axes point along the third one);
 - start: the angles of :data:`KNOWN_POSES` for arms listed there (the UR family), else
   the neutral configuration if it is not singular, else the first of
@@ -120,9 +121,9 @@ def default_task(robot: Robot, *, q: FloatArray | None = None) -> Task:
     Raises:
         InvalidInputError: no default task for this number of joints.
     """
-    if robot.nv == 6:
+    if robot.nv >= 6:
         return PoseTask(robot, orientation="rpy")
-    if robot.nv == 3:
+    if robot.nv >= 3:
         return PositionTask(robot, axes="xyz")
     if robot.nv == 2:
         jac = robot.frame_terms(robot.neutral() if q is None else q).jacobian  # (6, 2)
@@ -133,9 +134,8 @@ def default_task(robot: Robot, *, q: FloatArray | None = None) -> Task:
             keep = sorted(np.argsort(np.abs(jac[:3]).sum(axis=1))[1:].tolist())
         return PositionTask(robot, axes="".join("xyz"[k] for k in keep))
     raise InvalidInputError(
-        f"no default task for robot {robot.name!r} with nv = {robot.nv} joints: opfric "
-        "handles non-redundant arms (a pose task for 6 joints, a position task for 2 or 3); "
-        "lock joints with load_robot(..., locked_joints=[...])"
+        f"no default task for robot {robot.name!r} with nv = {robot.nv} joints: a pose "
+        "task needs 6 joints or more, a position task 2 or more"
     )
 
 

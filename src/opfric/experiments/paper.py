@@ -1,4 +1,5 @@
-"""The paper's Section V experiment: four controllers, two sensors, on the Pelican.
+"""The paper's Section V experiment: four controllers, two sensors, on the Pelican; and
+its tracking counterpart, the same move along a minimum-jerk path.
 
 Everything comes from the bundled data file ``robots/pelican/pelican.toml`` (through
 :func:`~opfric.experiments.scenario.build_scenario`): the start ``y(0)`` on the
@@ -8,6 +9,11 @@ reported steady states (``[reported]``) for comparison. The controllers are the 
 law (no friction terms), (18) viscous, (17) viscous + Coulomb and (7)-(9) the Dahl
 observer; the sensors are ideal and a quantised encoder whose velocity is estimated
 from the quantised angle (backward difference by default).
+
+The tracking experiment (beyond the paper) runs the same laws with the same gains on the
+same move, made in :data:`TRACKING_MOVE_TIME` along the minimum-jerk path from the start
+to the target (docs/theory.md, "Tracking"), and measures the tracking error while the
+reference moves (:attr:`~opfric.sim.Metrics.tracking_rms`, ``tracking_max``).
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, positive_scalar
 from ..control.certificate import observer_rate
 from ..control.registry import PAPER_COMPENSATIONS as COMPENSATIONS
 from ..exceptions import ChoiceError, InvalidInputError
@@ -34,6 +40,8 @@ PAPER_ROBOT = "pelican"
 #: duration [s] and initial bristle deflection (fraction of fc/sigma0) of the observer check
 OBSERVER_CHECK_DURATION = 0.5
 OBSERVER_CHECK_DEFLECTION = 0.8
+#: the tracking experiment: the paper's move along a minimum-jerk path of this length [s]
+TRACKING_MOVE_TIME = 1.0
 
 
 @dataclass(frozen=True)
@@ -97,6 +105,8 @@ class ExperimentResult:
         reported: the paper's numbers for this controller (``None`` for ``"none"``).
         observer_check: for ``"dahl"``, the observer error against its bound.
         seconds: wall-clock time of the run [s].
+        move_time: for a run of the tracking experiment, the length of its move [s];
+            ``None`` for the paper's (a constant target).
     """
 
     compensation: str
@@ -107,11 +117,19 @@ class ExperimentResult:
     reported: Reported | None
     observer_check: ObserverCheck | None
     seconds: float
+    move_time: float | None = None
+
+    @property
+    def tracking(self) -> bool:
+        """Whether the run is one of the tracking experiment."""
+        return self.move_time is not None
 
     @property
     def name(self) -> str:
-        """``"COMPENSATION_SENSOR"``, the stem of this run's files."""
-        return f"{self.compensation}_{self.sensor}"
+        """``"COMPENSATION_SENSOR"``, the stem of this run's files (``"tracking_..."`` for
+        the tracking experiment)."""
+        stem = f"{self.compensation}_{self.sensor}"
+        return f"tracking_{stem}" if self.tracking else stem
 
     def as_json(self) -> dict[str, Any]:
         """The ``reproduce --json`` entry: compensation, sensor, y_ss [m], rel_err, ripple [m]."""
@@ -158,14 +176,16 @@ def observer_check(
     duration: float = OBSERVER_CHECK_DURATION,
     deflection: float = OBSERVER_CHECK_DEFLECTION,
     reference: Trajectory | None = None,
+    move_time: float | None = None,
 ) -> ObserverCheck | None:
     """Run the Dahl law with the plant's bristles deflected at the start and compare
     |zhat - z| with ``c1 exp(-c2 t)`` (EQUATIONS.md, after (11)).
 
     ``z0_i = +-deflection * fc_i / sigma0_i`` with alternating signs, ``zhat(0) = 0``.
     The sampling floor comes from ``reference``, the same law run from ``zhat(0) = z(0)``
-    with this sensor (run here over ``duration`` when not given). Returns ``None`` when
-    the plant has no bristle state.
+    with this sensor (run here over ``duration`` when not given). With ``move_time`` [s]
+    both runs track the minimum-jerk move to the target (the bound (11) does not depend
+    on the reference). Returns ``None`` when the plant has no bristle state.
     """
     plant = scenario.plant
     if not isinstance(plant, DahlFriction):
@@ -173,7 +193,9 @@ def observer_check(
     signs = np.where(np.arange(plant.n_joints) % 2 == 0, -1.0, 1.0)
     z0 = deflection * plant.presliding_length * signs
     span = min(duration, scenario.duration)
-    options: dict[str, Any] = {"sensor": sensor, "velocity": velocity, "cutoff_hz": cutoff_hz}
+    options: dict[str, Any] = {
+        "sensor": sensor, "velocity": velocity, "cutoff_hz": cutoff_hz, "move_time": move_time
+    }  # fmt: skip
     traj = scenario.run("dahl", duration=span, z0=z0, **options)
     if reference is None:
         reference = scenario.run("dahl", duration=span, **options)
@@ -211,8 +233,10 @@ def run_paper_experiments(
     observer_checks: bool = True,
     progress: Callable[[str], None] | None = None,
     on_result: Callable[[ExperimentResult], None] | None = None,
+    tracking: float | None = None,
 ) -> list[ExperimentResult]:
-    """Run the paper's experiment for every sensor and compensation.
+    """Run the paper's experiment for every sensor and compensation, and with
+    ``tracking`` its tracking counterpart after it.
 
     Args:
         sensors: any of ``"ideal"``, ``"encoder"``.
@@ -225,12 +249,17 @@ def run_paper_experiments(
         progress: called with one line (``"[3/8] coulomb / ideal ..."``) before each run.
         on_result: called with each run as soon as it is done, so that a caller keeps
             (and can save) every finished run when a later one fails or is interrupted.
+        tracking: the move time [s] of the tracking experiment (e.g.
+            :data:`TRACKING_MOVE_TIME`): the same runs again, the move made along the
+            minimum-jerk path from the start to the target; ``None``: the paper's only.
 
     Returns:
-        One :class:`ExperimentResult` per (sensor, compensation), sensors outermost.
+        One :class:`ExperimentResult` per (sensor, compensation), sensors outermost; then,
+        with ``tracking``, one per (sensor, compensation) of the tracking experiment.
 
     Raises:
         ChoiceError: an unknown sensor or compensation (before any run).
+        GainError: ``tracking`` is not a positive number (before any run).
         SimulationError: a run stopped early (``SimulationInterruptedError`` on Ctrl-C);
             the runs before it have been given to ``on_result``.
     """
@@ -240,16 +269,23 @@ def run_paper_experiments(
     for c in compensations:
         if c not in COMPENSATIONS:
             raise ChoiceError("compensation", c, COMPENSATIONS)
+    move_time = None if tracking is None else positive_scalar("tracking", tracking)
     scen = scenario if scenario is not None else paper_scenario(duration=duration)
     dur = scen.duration if duration is None else duration
     reported = reported_results(scen)
-    plan = [(s, c) for s in sensors for c in compensations]
+    plan: list[tuple[str, str, float | None]] = [
+        (s, c, None) for s in sensors for c in compensations
+    ]
+    if move_time is not None:
+        plan += [(s, c, move_time) for s in sensors for c in compensations]
     results = []
-    for i, (sensor, comp) in enumerate(plan, start=1):
+    for i, (sensor, comp, move) in enumerate(plan, start=1):
         if progress is not None:
-            progress(f"[{i}/{len(plan)}] {comp} / {sensor} ...")
+            what = "" if move is None else f", the move in {move:g} s (minimum jerk)"
+            progress(f"[{i}/{len(plan)}] {comp} / {sensor}{what} ...")
         start = time.perf_counter()
-        traj = scen.run(comp, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, duration=dur)
+        options: dict[str, Any] = {"sensor": sensor, "velocity": velocity, "cutoff_hz": cutoff_hz}
+        traj = scen.run(comp, duration=dur, move_time=move, **options)
         v_est = None
         if sensor != "ideal":
             v_est = measured_velocity(
@@ -257,18 +293,17 @@ def run_paper_experiments(
             )
         check = None
         if comp == "dahl" and observer_checks:
-            check = observer_check(
-                scen, sensor=sensor, velocity=velocity, cutoff_hz=cutoff_hz, reference=traj
-            )
+            check = observer_check(scen, reference=traj, move_time=move, **options)
         result = ExperimentResult(
             compensation=comp,
             sensor=sensor,
             trajectory=traj,
             metrics=traj.metrics(window=1.0),
             diagnosis=diagnose(traj, scen, compensation=comp, velocity_estimate=v_est),
-            reported=reported.get(comp),
+            reported=reported.get(comp) if move is None else None,
             observer_check=check,
             seconds=time.perf_counter() - start,
+            move_time=move,
         )
         results.append(result)
         if on_result is not None:

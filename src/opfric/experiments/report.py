@@ -1,4 +1,5 @@
-"""What the commands print: the verdict of a run, the ``opfric reproduce`` table, its JSON.
+"""What the commands print: the verdict of a run, the ``opfric reproduce`` tables (the
+paper's experiment, and the tracking experiment), its JSON.
 
 A verdict is earned by the run's numbers (:func:`verdict`): a run is *converged* only
 when it ended inside the error band and stayed there for the whole trailing window, and
@@ -228,6 +229,64 @@ def format_table(
     return "\n".join(out)
 
 
+def format_tracking_table(results: Sequence[ExperimentResult], scenario: Scenario) -> str:
+    """The tracking experiment: per law, the tracking error over the motion (RMS and
+    max), the error at the end and the settling time, then one explanation per row (rows
+    numbered T1, T2, ... apart from the paper's table)."""
+    move = next((r.move_time for r in results if r.move_time is not None), None)
+    duration = results[0].trajectory.duration if results else scenario.duration
+    y0 = np.round(scenario.task.output(scenario.q0), 9) + 0.0
+    columns = ["#", "controller", "sensor", "RMS [mm]", "max [mm]", "final [mm]", "settle [s]"]
+    rows: list[list[str]] = []
+    for i, r in enumerate(results, start=1):
+        m = r.metrics
+        settle = "never" if not np.isfinite(m.settling_time) else f"{m.settling_time:.2f}"
+        rows.append(
+            [
+                f"T{i}",
+                COMPENSATION_LABELS[r.compensation],
+                r.sensor,
+                f"{1e3 * m.tracking_rms:.3g}",
+                f"{1e3 * m.tracking_max:.3g}",
+                f"{1e3 * m.final_error:.2g}",
+                settle,
+            ]
+        )
+    widths = [max(len(c), *(len(row[j]) for row in rows)) for j, c in enumerate(columns)]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(cell.ljust(width) for cell, width in zip(cells, widths, strict=True))
+
+    out = [
+        f"Tracking (beyond the paper): the same move made in {move:g} s along the "
+        "minimum-jerk path, the same laws and gains:",
+        f"  y(0) = [{_list(y0, '.4g')}] m -> y_d = [{_list(scenario.target, '.4g')}] m from "
+        f"t = 0 to {move:g} s, then held; {duration:g} s",
+        f"  RMS and max of |y_d(t) - y(t)| while the reference moves (0 to {move:g} s); "
+        f"final = |y_d - y| at {duration:g} s",
+        "",
+        line(columns).rstrip(),
+        line(["-" * w for w in widths]),
+        *(line(row).rstrip() for row in rows),
+    ]
+    out += ["", "Why (from the numbers of each run's last second):"]
+    out += [
+        f"T{i}  {r.diagnosis.verdict}: {r.diagnosis.explanation}"
+        for i, r in enumerate(results, start=1)
+    ]
+    for i, r in enumerate(results, start=1):
+        c = r.observer_check
+        if c is not None:
+            holds = "yes" if c.within_bound else "NO"
+            out.append(
+                f"  #T{i} while tracking, from deflected bristles: |zhat - z| <= max(c1 "
+                f"exp(-c2 t), sampling floor) at every sample: {holds} (c2 = {c.c2:.3g}/s, "
+                f"floor {c.floor:.2g} rad)"
+            )
+    return "\n".join(out)
+
+
 def results_json(results: Sequence[ExperimentResult]) -> dict[str, Any]:
-    """``{"experiments": [{"compensation", "sensor", "y_ss", "rel_err", "ripple"}, ...]}``."""
-    return {"experiments": [r.as_json() for r in results]}
+    """``{"experiments": [{"compensation", "sensor", "y_ss", "rel_err", "ripple"}, ...]}``:
+    the paper's runs (the tracking experiment's are in its table and files)."""
+    return {"experiments": [r.as_json() for r in results if not r.tracking]}

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, gain_matrix, positive_per_joint, positive_scalar
 from ..control import Compensation, ResolvedAccelerationController
+from ..control.redundancy import Posture, default_posture
 from ..control.registry import COMPENSATIONS as _REGISTRY
 from ..control.registry import OBSERVERS as OBSERVERS  # the laws with an observer
 from ..control.registry import (
@@ -28,6 +29,7 @@ from ..control.registry import (
 )
 from ..exceptions import ChoiceError, InvalidInputError, ShapeError
 from ..friction import DahlFriction, FrictionModel, LuGreFriction, ViscousCoulombFriction
+from ..references import MinimumJerk
 from ..robot import Robot
 from ..sim import EncoderSensor, IdealSensor, Sensor, Trajectory, simulate
 from ..tasks import PoseTask, PositionTask, Task
@@ -114,11 +116,31 @@ class Scenario:
         entry = compensation_entry(name)
         return build_compensation(name, self.knowledge(entry.model), k0=self.k0)
 
+    def posture(self) -> Posture | None:
+        """The posture of a redundant arm (``task.dim < robot.nv``): the start
+        configuration, with :func:`~opfric.control.redundancy.default_posture`'s gains;
+        ``None`` for a square task."""
+        if self.task.dim >= self.robot.nv:
+            return None
+        return default_posture(self.robot, self.q0)
+
     def controller(
-        self, compensation: str, *, backend: str = "auto", check_margins: bool = True
+        self,
+        compensation: str,
+        *,
+        backend: str = "auto",
+        check_margins: bool = True,
+        move_time: float | None = None,
     ) -> ResolvedAccelerationController:
-        """The resolved-acceleration controller (7) with that compensation, target set
-        (``backend`` and ``check_margins``: see the controller)."""
+        """The resolved-acceleration controller (7) with that compensation (``backend`` and
+        ``check_margins``: see the controller), with :meth:`posture` on a redundant arm.
+
+        Its reference is the target, constant, or with ``move_time`` [s] the minimum-jerk
+        move from the start's output to the target in that time (from ``t = 0``).
+
+        Raises:
+            GainError: ``move_time`` is not a positive number.
+        """
         ctrl = ResolvedAccelerationController(
             self.task,
             kp=self.kp,
@@ -127,8 +149,14 @@ class Scenario:
             dt=self.dt,
             backend=backend,
             check_margins=check_margins,
+            posture=self.posture(),
         )
-        ctrl.set_target(self.target, q_guess=self.q0)
+        if move_time is None:
+            ctrl.set_target(self.target, q_guess=self.q0)
+        else:
+            length = positive_scalar("move_time", move_time)
+            move = MinimumJerk(self.task.output(self.q0), self.target, length)
+            ctrl.set_reference(move, q_guess=self.q0)
         return ctrl
 
     def sensor(
@@ -159,15 +187,19 @@ class Scenario:
         duration: float | None = None,
         z0: ArrayLike | None = None,
         out: str | Path | None = None,
+        move_time: float | None = None,
     ) -> Trajectory:
         """Simulate the closed loop from ``q0`` at rest (plant friction state ``z0``,
-        default relaxed) for ``duration`` (default: the scenario's) seconds.
+        default relaxed) for ``duration`` (default: the scenario's) seconds, to the
+        target, or along the minimum-jerk move of ``move_time`` [s] to it
+        (:meth:`controller`).
 
         Raises:
+            GainError: ``move_time`` is not a positive number.
             SimulationError: the run stopped early; ``error.trajectory`` has its samples
                 (also written to ``out`` if given).
         """
-        ctrl = self.controller(compensation)
+        ctrl = self.controller(compensation, move_time=move_time)
         return simulate(
             self.robot,
             ctrl,

@@ -2,7 +2,7 @@
 
 :func:`play` drives a live viewer in real time; :func:`to_html` writes a self-contained
 page with meshcat's animation player (play, pause, scrub). Both draw the scene of
-:mod:`opfric.viz.scene` (robot, target, tip path) through a server of
+:mod:`opfric.viz.scene` (robot, target, tip path, reference path) through a server of
 :mod:`opfric.viz.server` (on ``127.0.0.1`` only, stopped when the call returns). meshcat
 is imported only when one of them is called.
 """
@@ -50,10 +50,11 @@ def play(
 ) -> None:
     """Replay a run in a live meshcat viewer, in real time, until Ctrl-C.
 
-    Starts a meshcat server on ``127.0.0.1``, prints its URL, draws the robot, the target
-    and the tip's path, then moves the robot through ``traj.q`` at ``speed`` times real
-    time. Returns when the replay ends (``loop=False``) or on Ctrl-C, and stops the
-    server it started; on SIGTERM it stops the server, then the signal ends the process.
+    Starts a meshcat server on ``127.0.0.1``, prints its URL, draws the robot, the target,
+    the tip's path and the reference path (the recorded ``y_desired``), then moves the
+    robot through ``traj.q`` at ``speed`` times real time. Returns when the replay ends
+    (``loop=False``) or on Ctrl-C, and stops the server it started; on SIGTERM it stops the
+    server, then the signal ends the process.
 
     Args:
         robot: the robot the run was simulated with (``robot.nq`` columns in ``traj.q``).
@@ -117,12 +118,13 @@ def to_html(
 ) -> Path:
     """Write one self-contained HTML file that replays the run, offline, in a browser.
 
-    The page holds the robot's geometry (meshes inlined), the target, the tip's path and
-    meshcat's animation of the run sampled at ``fps``, with meshcat's controls
-    (``Animations``: play, pause, reset, a time slider to scrub, the time scale). It loads
-    nothing from the network. Opening it as ``page.html#t=2.5`` shows the run paused at
-    t = 2.5 s after its start. The file is written atomically (a temporary file beside
-    it, renamed): ``path`` is either its old content or the complete page.
+    The page holds the robot's geometry (meshes inlined), the target, the tip's path, the
+    reference path (the recorded ``y_desired``) and meshcat's animation of the run sampled
+    at ``fps``, with meshcat's controls (``Animations``: play, pause, reset, a time slider
+    to scrub, the time scale). It loads nothing from the network. Opening it as
+    ``page.html#t=2.5`` shows the run paused at t = 2.5 s after its start. The file is
+    written atomically (a temporary file beside it, renamed): ``path`` is either its old
+    content or the complete page.
 
     Args:
         robot: the robot the run was simulated with (``robot.nq`` columns in ``traj.q``).

@@ -13,7 +13,9 @@ functions (``import opfric`` stays light). :func:`save_figure` writes atomically
 - :func:`observer_error_figure`: ``|zhat - z|`` on a log scale against the proven
   bound ``c1 exp(-c2 t)`` after (11), the bound drawn down to the sampling floor of the
   digital loop and the floor shaded;
-- :func:`summary_figure`: steady-state error and ripple per controller and sensor.
+- :func:`summary_figure`: steady-state error and ripple per controller and sensor;
+- :func:`tracking_figure`: ``|y_d(t) - y(t)|`` of the tracking experiment, per controller,
+  with the motion shaded.
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ def _draw_outputs(
 ) -> None:
     for i, ax in enumerate(axes):
         ax.plot(traj.t, traj.y[:, i], color="tab:blue", lw=1.4, label="simulated")
-        ax.plot(traj.t, traj.y_desired[:, i], color="k", lw=1.0, ls="--", label="target")
+        ax.plot(traj.t, traj.y_desired[:, i], color="k", lw=1.0, ls="--", label="reference")
         if reported is not None:
             ax.axhline(
                 float(reported[i]), color="tab:red", lw=1.0, ls=":", label="paper (real arm)"
@@ -353,6 +355,37 @@ def summary_figure(results: Sequence[ExperimentResult], *, title: str = "") -> F
     ax_err.set_title("steady-state error (mean over the last 1 s)", fontsize="medium")
     ax_rip.set_title("ripple over the last 1 s", fontsize="medium")
     ax_err.legend(loc="lower left", fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def tracking_figure(results: Sequence[ExperimentResult], *, title: str = "") -> Figure:
+    """``|y_d(t) - y(t)|`` on a log scale, one curve per controller, one panel per sensor,
+    the motion (where the reference moves) shaded; the legend gives each law's RMS and
+    max over the motion."""
+    sensors = list(dict.fromkeys(r.sensor for r in results))
+    fig, axes = _figure(6.4 * len(sensors), 4.2, cols=max(1, len(sensors)))
+    for ax, sensor in zip(axes, sensors, strict=True):
+        runs = [r for r in results if r.sensor == sensor]
+        for k, r in enumerate(runs):
+            traj, m = r.trajectory, r.metrics
+            err = np.linalg.norm(traj.error, axis=1)
+            label = (
+                f"{_SHORT_LABELS.get(r.compensation, r.compensation)}".replace("\n", " ")
+                + f": RMS {m.tracking_rms:.2g}, max {m.tracking_max:.2g}"
+            )
+            ax.semilogy(traj.t, _positive(err), color=f"C{k}", lw=1.1, label=label)
+        moving = runs[0].trajectory.motion() if runs else np.zeros(0, dtype=bool)
+        if moving.any():
+            t = runs[0].trajectory.t[moving]
+            ax.axvspan(float(t[0]), float(t[-1]), color=_FLOOR_COLOUR, alpha=0.5, lw=0,
+                       label="the reference moves", zorder=0)  # fmt: skip
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("|y_d(t) - y(t)|")
+        ax.set_title(f"{sensor} sensor", fontsize="medium")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="upper right", fontsize="small")
     if title:
         fig.suptitle(title)
     return fig

@@ -1,11 +1,12 @@
-"""The scene of a replay in one meshcat visualizer: the robot, its target, the tip's path,
-and a camera that frames the motion.
+"""The scene of a replay in one meshcat visualizer: the robot, its target, the tip's path
+beside the reference's, and a camera that frames the motion.
 
 The robot is its URDF visual geometry (Pinocchio's ``MeshcatVisualizer`` loads it; opfric
 moves every geometry node itself, one forward-kinematics pass per shown sample). The
-target is a sphere at the desired tip position, with a frame triad at the desired
-orientation for a :class:`~opfric.PoseTask`; the path is a line through the tip's world
-positions.
+target is a sphere at the desired tip position of the shown sample (it moves along a
+tracked reference), with a frame triad at the desired orientation for a
+:class:`~opfric.PoseTask`; the tip's path is a line through the tip's world positions, the
+reference path one through the desired positions the run recorded (``y_desired``).
 """
 
 from __future__ import annotations
@@ -22,11 +23,12 @@ from ..robot import Robot
 from ..tasks import Task
 from .targets import Target, targets
 
-__all__ = ["ROBOT_NODE", "TARGET_NODE", "Scene", "camera", "path_indices"]
+__all__ = ["REFERENCE_NODE", "ROBOT_NODE", "TARGET_NODE", "Scene", "camera", "path_indices"]
 
 ROBOT_NODE = "robot"  # the robot's meshcat node, under the visualizer's root /meshcat
 TARGET_NODE = "target"
 PATH_NODE = "tip_path"
+REFERENCE_NODE = "reference_path"
 _TARGET_COLOR = 0x1F9E3A  # green
 _PATH_COLOR = 0x7B2D8E  # purple
 _FIELD_OF_VIEW = math.radians(75.0)  # vertical field of view of meshcat's default camera
@@ -60,7 +62,8 @@ class Scene:
         camera_target: FloatArray | None,
         grid: bool,
     ) -> Scene:
-        """Load the robot into ``vis``, draw target and path, place the camera.
+        """Load the robot into ``vis``, draw the target, the tip's path and the reference
+        path, place the camera.
 
         Args:
             visualizer_class: Pinocchio's ``MeshcatVisualizer``.
@@ -102,6 +105,12 @@ class Scene:
             mg.Line(
                 mg.PointsGeometry(tip.T.astype(np.float32)),
                 mg.LineBasicMaterial(color=_PATH_COLOR, linewidth=2),
+            )
+        )
+        vis[REFERENCE_NODE].set_object(  # a point for a constant target
+            mg.Line(
+                mg.PointsGeometry(target.position[rows].T.astype(np.float32)),
+                mg.LineBasicMaterial(color=_TARGET_COLOR, linewidth=2),
             )
         )
         vis[TARGET_NODE]["sphere"].set_object(
