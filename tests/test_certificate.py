@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import opfric
+from opfric.control.certificate import sharp_observer_rate
 from opfric.exceptions import InvalidInputError
 
 from . import pelican_closed_form as cf
@@ -217,3 +218,35 @@ def test_no_certificate_at_a_singular_configuration(pelican):
     ctrl, _ = controller(pelican, observer(plant()))
     with pytest.raises(opfric.exceptions.KinematicSingularityError, match="kinematic"):
         opfric.certificate(ctrl, pelican.neutral())  # the arm stretched out: J singular
+
+
+def test_on_a_redundant_arm_it_says_what_it_covers():
+    """The joint-coordinate bound (14) does not apply (J'Kv J is singular); the
+    task-coordinate form's bound is computed, the margins apply, and it does not hold."""
+    panda = opfric.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    q = panda.q_from_angles([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    task = opfric.PoseTask(panda)
+    friction = opfric.DahlFriction(sigma0=np.full(7, 800.0), fc=np.full(7, 0.8), fv=0.1)
+    k0 = opfric.control.observer_gains_for_rate(panda, q, friction.sigma0, rate=40.0)
+    kv = np.diag([20.0, 20, 20, 25, 25, 25])
+    ctrl = opfric.ResolvedAccelerationController(
+        task, kp=100.0, kv=kv, compensation=opfric.DahlObserver(friction, k0=k0),
+        posture=opfric.Posture(q, kp=10.0, kv=6.0),
+    )  # fmt: skip
+    cert = opfric.certificate(ctrl, q)
+    assert not cert.holds
+    assert "redundant (6 outputs, 7 joints)" in cert.reason
+    assert "not the posture" in cert.reason
+    # the task form: alpha > c_t^2 / (4 lambda_min(Kv) l_s), c_t = ||J M^-1 Sigma0||
+    J, M, s = task.jacobian(q), panda.mass_matrix(q), np.diag(friction.sigma0)
+    l_s = np.linalg.eigvalsh(s @ np.linalg.inv(M) @ s).min()
+    c_t = np.linalg.norm(J @ np.linalg.solve(M, s), 2)
+    assert cert.task_alpha_min == pytest.approx(c_t**2 / (4 * 20.0 * l_s), rel=1e-9)
+    assert cert.alpha_min == cert.task_alpha_min and cert.alpha_max == np.inf
+    assert cert.alpha == pytest.approx(2 * cert.task_alpha_min) and cert.q_positive_definite
+    assert cert.damping == 0.0  # the ready pose is far from a singularity
+    # the observer's part is joint space: its rate and margins as on any arm
+    assert cert.c2_sharp == pytest.approx(sharp_observer_rate(M, friction.sigma0, k0), rel=1e-12)
+    np.testing.assert_allclose(
+        cert.observer_gain_per_sample, k0 * np.diag(np.linalg.inv(M)) * friction.sigma0 * 1e-3
+    )

@@ -61,7 +61,8 @@ def test_reproduce_json_is_one_object_on_stdout(reproduced):
         rel = np.abs(TARGET - np.array(r["y_ss"])) / np.abs(TARGET)
         np.testing.assert_allclose(r["rel_err"], rel, rtol=1e-12)
     # the table and the progress went to stderr
-    assert "[8/8] dahl / encoder ..." in stderr
+    assert "[8/16] dahl / encoder ..." in stderr
+    assert "[16/16] dahl / encoder, the move in 1 s (minimum jerk) ..." in stderr
     assert "Why (from the numbers" in stderr
     assert "backward difference" in stderr
 
@@ -103,6 +104,19 @@ def test_reproduce_writes_files_per_run(reproduced):
     table = (out / "table.txt").read_text()
     assert "Why (from the numbers" in table
     assert table.strip() in reproduced[2]  # the table printed (on stderr with --json)
+    # the tracking experiment: its runs, its figure, its table with each law's numbers
+    assert (out / "tracking.png").read_bytes().startswith(b"\x89PNG")
+    assert "Tracking (beyond the paper): the same move made in 1 s" in table
+    for i, (comp, sensor) in enumerate(RUNS, start=1):
+        traj = opfric.Trajectory.load(out / f"tracking_{comp}_{sensor}.npz")
+        m = traj.metrics()
+        assert traj.settings["reference"]["times"] == [0.0, 1.0]
+        row = f"T{i} "
+        line = next(x for x in table.splitlines() if x.startswith(row))
+        assert f"{1e3 * m.tracking_rms:.3g}" in line and f"{1e3 * m.tracking_max:.3g}" in line
+    dahl = opfric.Trajectory.load(out / "tracking_dahl_ideal.npz").metrics()
+    viscous = opfric.Trajectory.load(out / "tracking_viscous_ideal.npz").metrics()
+    assert dahl.tracking_max < 1e-3 and dahl.tracking_max < viscous.tracking_max / 3
 
 
 def test_reproduce_table_explanations_follow_the_runs(reproduced):
@@ -131,9 +145,11 @@ def test_reproduce_no_data_writes_figures_only(tmp_path):
     )
     assert code == 0
     names = sorted(p.name for p in tmp_path.iterdir())
+    laws = ("none", "viscous", "coulomb", "dahl")
     assert names == sorted(
-        [f"{c}_ideal.png" for c in ("none", "viscous", "coulomb", "dahl")]
-        + ["dahl_ideal_observer.png", "summary.png"]
+        [f"{c}_ideal.png" for c in laws]
+        + [f"tracking_{c}_ideal.png" for c in laws]
+        + ["dahl_ideal_observer.png", "summary.png", "tracking.png"]
     )
     assert "y_ss [m]" in stdout  # without --json the table goes to stdout
 
@@ -154,6 +170,40 @@ def test_simulate_pelican_writes_a_loadable_trajectory(tmp_path):
     np.testing.assert_allclose(traj.y[0], DATA["experiment"]["start"], atol=1e-9)
     assert f"|y_d - y| = {traj.metrics().final_error:.3g}" in stdout
     assert plot.read_bytes().startswith(b"\x89PNG")
+
+
+def test_simulate_move_time_tracks_a_minimum_jerk_path(tmp_path):
+    run = tmp_path / "run.npz"
+    argv = ["simulate", "--robot", "pelican", "--compensation", "dahl", "--duration", "2"]
+    code, stdout, stderr = _run([*argv, "--move-time", "1.0", "--out", str(run)])
+    assert code == 0, stderr
+    traj = opfric.Trajectory.load(run)
+    m = traj.metrics()
+    assert traj.settings["reference"]["kind"] == "MinimumJerk"
+    assert traj.settings["reference"]["times"] == [0.0, 1.0]
+    np.testing.assert_allclose(traj.y_desired[0], traj.y[0], atol=1e-12)  # from the start
+    np.testing.assert_allclose(traj.y_desired[-1], TARGET)
+    assert "reference       the move in 1 s along the minimum-jerk path" in stdout
+    assert f"RMS = {m.tracking_rms:.3g}, max = {m.tracking_max:.3g}" in stdout
+    assert m.tracking_max < 1e-3
+    assert "joint limits    none reached" in stdout
+    code, _, stderr = _run([*argv, "--move-time", "0"])
+    assert code == 2 and "--move-time must be a positive number" in stderr, stderr
+
+
+def test_simulate_gives_a_redundant_arm_a_posture_unless_locked():
+    ready = ["0", "-0.785", "0", "-2.356", "0", "1.571", "0.785"]
+    fingers = ["--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2"]
+    argv = ["simulate", "--robot", "panda", *fingers, "--compensation", "dahl"]
+    code, stdout, stderr = _run([*argv, "--q0", *ready, "--duration", "0.3"])
+    assert code == 0, stderr
+    assert "posture         the arm is redundant (6 outputs, 7 joints)" in stdout
+    assert "--lock JOINT makes the arm square" in stdout
+    code, stdout, stderr = _run(
+        [*argv, "--lock", "panda_joint7=0.785", "--q0", *ready[:6], "--duration", "0.3"]
+    )
+    assert code == 0, stderr
+    assert "posture" not in stdout  # square: 6 outputs, 6 joints
 
 
 def test_simulate_lugre_observer_on_a_lugre_plant(tmp_path):
@@ -549,7 +599,7 @@ def test_reproduce_interrupted_keeps_the_finished_runs(tmp_path, monkeypatch):
     argv = ["reproduce", "--sensor", "ideal", "--duration", "0.3", "--out", str(tmp_path)]
     code, stdout, stderr = _run(argv)
     assert code == 130
-    assert "opfric: interrupted during run 3 of 4: the 2 finished runs of 4 are written" in stderr
+    assert "opfric: interrupted during run 3 of 8: the 2 finished runs of 8 are written" in stderr
     names = sorted(p.name for p in tmp_path.iterdir())
     finished = [f"{c}_ideal.{ext}" for c in ("none", "viscous") for ext in ("npz", "png")]
     assert set(finished) <= set(names)
@@ -579,13 +629,13 @@ def test_sigint_during_reproduce_keeps_the_finished_runs(tmp_path):
     lines = []
     for line in proc.stderr:
         lines.append(line)
-        if line.startswith("[3/4]"):  # printed as the third run starts
+        if line.startswith("[3/8]"):  # printed as the third run starts
             proc.send_signal(signal.SIGINT)
             break
     rest_out, rest_err = proc.communicate(timeout=120)
     stderr = "".join(lines) + rest_err
     assert proc.returncode == 130, stderr
-    assert "interrupted during run 3 of 4: the 2 finished runs of 4 are written" in stderr
+    assert "interrupted during run 3 of 8: the 2 finished runs of 8 are written" in stderr
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["none_ideal.png", "summary.png", "viscous_ideal.png"]
     assert "plain law" in rest_out and "(17)" not in rest_out  # the table so far

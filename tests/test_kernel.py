@@ -48,7 +48,13 @@ def test_compiled_step_equals_numpy_step(arm, comp, request, rng):
     for ctrl in made.values():
         ctrl.set_target(task.output(q_goal), q_guess=q_goal)
         ctrl.reset(q_goal, z_hat0=None)
-    for _ in range(15):  # a sequence of samples: the observer state must evolve the same
+    _assert_same_steps(made, robot, rng)
+
+
+def _assert_same_steps(made, robot, rng, steps=15):
+    """Both controllers of ``made`` (by backend) step alike through random samples."""
+    n = robot.nv
+    for _ in range(steps):  # a sequence of samples: the observer state must evolve the same
         q = robot.random_configuration(rng, margin=0.3)
         v = rng.uniform(-2, 2, n)
         tau = {b: c.step(q, v) for b, c in made.items()}
@@ -59,6 +65,38 @@ def test_compiled_step_equals_numpy_step(arm, comp, request, rng):
         np.testing.assert_allclose(a.last_z_hat, b.last_z_hat, atol=1e-12)
         np.testing.assert_allclose(a.compensation.z_hat, b.compensation.z_hat, atol=1e-12)
         np.testing.assert_allclose(a.last_state.jacobian, b.last_state.jacobian, atol=1e-12)
+        np.testing.assert_allclose(a.last_y_desired, b.last_y_desired, atol=1e-12)
+        assert a.time == b.time
+
+
+@pytest.mark.parametrize("kind", ["minimum jerk", "waypoints"])
+@pytest.mark.parametrize("arm", ["pelican", "ur5", "kinova", "z1_3dof"])
+def test_compiled_tracking_step_equals_numpy_step(arm, kind, request, rng):
+    """The feed-forward law on a moving reference: the compiled step evaluates y_d(t_k)
+    on its own clock as the NumPy path does (a 15 ms path, so that the steps cross it)."""
+    robot, task = _arm(arm, request)
+    n = robot.nv
+    friction = opfric.DahlFriction(sigma0=np.full(n, 800.0), fc=np.full(n, 0.8), fv=0.1)
+    q0 = robot.random_configuration(rng, margin=0.3)
+    y0 = task.output(q0)
+    step = np.r_[0.02, -0.01, 0.015, 0.08, -0.05, 0.1][: task.dim]
+    if kind == "minimum jerk":
+        reference = opfric.MinimumJerk(y0, y0 + step, 0.012, start_time=0.002)
+    else:
+        points = [y0, y0 + 0.5 * step, y0 + step * [1.0, -0.5, 1.0, 0.5, 1.0, -1.0][: task.dim]]
+        reference = opfric.Waypoints(points, [0.0, 0.006, 0.015])
+    made = {}
+    for backend in ("numba", "numpy"):
+        ctrl = opfric.ResolvedAccelerationController(
+            task, kp=np.linspace(30, 60, n), kv=20, compensation=COMPENSATIONS["dahl"](friction),
+            backend=backend, check_margins=False,
+        )  # fmt: skip
+        ctrl.set_reference(reference, q_guess=q0)
+        ctrl.reset(q0)
+        made[backend] = ctrl
+    _assert_same_steps(made, robot, rng, steps=20)
+    bound = reference.bind(task)
+    np.testing.assert_allclose(made["numba"].last_y_desired, bound.sample(0.019).y, atol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -36,16 +36,10 @@ def panda() -> Robot:
 
 
 def redundant_task(make, robot, dim):
-    """``make(robot)`` for a task of dimension ``dim < robot.nv``.
-
-    ``Task.__init__`` refuses ``dim != nv`` until the controllers take a posture (the
-    second phase moves that check into them); here the task is built with ``nv`` reported
-    as ``dim`` while it is constructed, which touches nothing the task keeps.
-    """
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(Robot, "nv", property(lambda self: dim))
-        task = make(robot)
-    assert task.robot.nv > task.dim
+    """``make(robot)``, a task of dimension ``dim < robot.nv`` (a task of fewer outputs than
+    joints is a task; the controllers need a posture for it)."""
+    task = make(robot)
+    assert task.dim == dim < task.robot.nv
     return task
 
 

@@ -176,6 +176,50 @@ def test_saturated_fraction_counts_samples_with_any_joint_clipped():
 # --- files -------------------------------------------------------------------------------
 
 
+def _moving(n: int = 101) -> dict[str, np.ndarray]:
+    """A reference ramping from 0.2 to 0.6 s, tracked with the error 1e-3 sin(pi t) [m]."""
+    t = np.linspace(0.0, 1.0, n)
+    ramp = np.clip(np.arange(n) - 20, 0, 40) / 40  # 0 to 1 from t = 0.2 to 0.6 s, exactly
+    y_d = np.column_stack((0.1 + 0.2 * ramp, np.full(n, 0.35)))
+    y = y_d.copy()
+    y[:, 1] -= 1e-3 * np.sin(np.pi * t)
+    return {**_arrays(n), "t": t, "y": y, "y_desired": y_d}
+
+
+def test_tracking_error_is_over_the_motion():
+    arrays = _moving()
+    t, error = arrays["t"], 1e-3 * np.sin(np.pi * arrays["t"])
+    motion = (t >= 0.2 - 1e-12) & (t <= 0.6 + 1e-12)
+    recorded = {"reference": {"kind": "MinimumJerk", "times": [0.2, 0.6]}}
+    m = opfric.Trajectory(**arrays, settings=recorded).metrics()
+    assert m.tracking_max == pytest.approx(error[motion].max(), rel=1e-12)
+    assert m.tracking_rms == pytest.approx(np.sqrt(np.mean(error[motion] ** 2)), rel=1e-12)
+    # without the recorded times: from the sample before y_desired first changes to the
+    # last one where it changes (here the same samples)
+    bare = opfric.Trajectory(**arrays)
+    np.testing.assert_array_equal(bare.motion(), motion)
+    assert bare.metrics().tracking_max == m.tracking_max
+    # a constant target has no motion
+    held = _traj().metrics()
+    assert math.isnan(held.tracking_rms) and math.isnan(held.tracking_max)
+
+
+def test_joint_limits_reached_are_reported_from_the_recorded_limits():
+    arrays = _arrays()
+    q = np.zeros((N, 2))
+    q[:, 1] = np.linspace(0.0, 2.0, N)  # [rad], past 1.5 at t = 0.8 s
+    limits = {"names": ["a", "b"], "q_index": [0, 1], "lower": [-1.0, -1.5], "upper": [1.0, 1.5]}
+    m = opfric.Trajectory(**{**arrays, "q": q}, settings={"joint_limits": limits}).metrics()
+    assert m.joint_limit_hit and m.joint_limit_joints == ("b",)
+    assert m.joint_limit_time == pytest.approx(0.8)
+    inside = opfric.Trajectory(**arrays, settings={"joint_limits": limits}).metrics()
+    assert not inside.joint_limit_hit and math.isnan(inside.joint_limit_time)
+    # no recorded limits (a hand-made run, an older file) or corrupt ones: nothing known
+    for settings in ({}, {"joint_limits": {"names": ["a"]}}, {"joint_limits": "none"}):
+        m = opfric.Trajectory(**{**arrays, "q": q}, settings=settings).metrics()
+        assert not m.joint_limit_hit and math.isnan(m.joint_limit_time)
+
+
 def _write_npz(path: Path, meta: object, **arrays: np.ndarray) -> Path:
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), **{**_arrays(), **arrays})
     return path

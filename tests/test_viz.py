@@ -374,6 +374,47 @@ def test_ur5_page_draws_the_meshes_and_moves_them(browser, ur5_html, ur5_run, tm
     assert erode(changed(middle(start_img), middle(end_img))).sum() > 1000, "no motion"
 
 
+def _line_points(browser, node: str) -> np.ndarray:
+    """The vertices of the line drawn at /meshcat/``node`` [m], (n, 3)."""
+    found = f"viewer.scene_tree.find(['meshcat', '{node}']).object"
+    values = browser.evaluate(
+        f"(() => {{ let found = null; {found}.traverse(o => {{"
+        " if (!found && o.geometry) { found = o.geometry; } });"
+        " return found ? Array.from(found.attributes.position.array) : null; })()"
+    )
+    assert values is not None, f"no line at {node}"
+    return np.asarray(values, dtype=float).reshape(-1, 3)
+
+
+def test_the_page_draws_the_reference_path_beside_the_tip_path(
+    browser, pelican, pelican_run, tmp_path
+):
+    """A tracked minimum-jerk move: the reference path is the recorded y_desired (x, z,
+    the tip's y), apart from the tip's path; for a constant target it is one point."""
+    friction = plant()
+    ctrl, q0 = controller(pelican, observer(friction))
+    y0 = ctrl.task.output(q0)
+    ctrl.set_reference(opfric.MinimumJerk(y0, ctrl.y_desired, 0.5), q_guess=q0)
+    run = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=1.0)
+    pages = {
+        "tracked": (run, opfric.viz.to_html(pelican, run, tmp_path / "tracked.html", fps=5)),
+        "held": (pelican_run, opfric.viz.to_html(pelican, pelican_run, tmp_path / "held.html")),
+    }
+    for name, (traj, page) in pages.items():
+        browser.shot(f"{page.as_uri()}#t=0", at_time(0.0))
+        reference = _line_points(browser, scene.REFERENCE_NODE)
+        tip = _line_points(browser, scene.PATH_NODE)
+        rows = scene.path_indices(len(traj))
+        assert reference.shape == tip.shape == (len(rows), 3)
+        np.testing.assert_allclose(reference[:, [0, 2]], traj.y_desired[rows], atol=1e-6)
+        if name == "held":
+            assert np.ptp(reference, axis=0).max() == 0.0  # one point: the target
+        else:
+            assert np.linalg.norm(reference[-1] - reference[0]) > 0.4  # the 43 cm move
+            assert np.abs(reference - tip).max() < 2e-3  # tracked to the millimetre
+            assert np.abs(reference - tip).max() > 0.0  # two lines, not one
+
+
 # --- the live viewer --------------------------------------------------------------------------
 
 

@@ -245,7 +245,11 @@ def run_paper_experiments(
         velocity: the encoder's velocity estimate, ``"backward"`` or ``"filtered"``.
         cutoff_hz: cut-off of the ``"filtered"`` estimate [Hz].
         scenario: the scenario (default: :func:`paper_scenario`).
-        observer_checks: add an :class:`ObserverCheck` to the Dahl runs.
+        observer_checks: add an :class:`ObserverCheck` to the Dahl runs of the paper's
+            experiment. (While the reference moves, the sampling floor grows with the speed
+            and peaks in both runs at once, where ``max(bound, floor)`` is a bound for
+            neither; ``tests/test_closed_loop.py`` checks the decay while tracking against
+            ``bound + floor``.)
         progress: called with one line (``"[3/8] coulomb / ideal ..."``) before each run.
         on_result: called with each run as soon as it is done, so that a caller keeps
             (and can save) every finished run when a later one fails or is interrupted.
@@ -292,8 +296,8 @@ def run_paper_experiments(
                 scen.sensor(sensor, velocity=velocity, cutoff_hz=cutoff_hz), scen.robot, traj
             )
         check = None
-        if comp == "dahl" and observer_checks:
-            check = observer_check(scen, reference=traj, move_time=move, **options)
+        if comp == "dahl" and observer_checks and move is None:
+            check = observer_check(scen, reference=traj, **options)
         result = ExperimentResult(
             compensation=comp,
             sensor=sensor,

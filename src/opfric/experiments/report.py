@@ -274,15 +274,6 @@ def format_tracking_table(results: Sequence[ExperimentResult], scenario: Scenari
         f"T{i}  {r.diagnosis.verdict}: {r.diagnosis.explanation}"
         for i, r in enumerate(results, start=1)
     ]
-    for i, r in enumerate(results, start=1):
-        c = r.observer_check
-        if c is not None:
-            holds = "yes" if c.within_bound else "NO"
-            out.append(
-                f"  #T{i} while tracking, from deflected bristles: |zhat - z| <= max(c1 "
-                f"exp(-c2 t), sampling floor) at every sample: {holds} (c2 = {c.c2:.3g}/s, "
-                f"floor {c.floor:.2g} rad)"
-            )
     return "\n".join(out)
 
 
