@@ -34,3 +34,16 @@ def test_readme_example_runs(capsys):
     exec(compile(code.group(1), "README.md", "exec"), {})
     printed = capsys.readouterr().out.split()
     assert float(printed[-1]) < 1e-4
+
+
+def test_ur5_tracking_prints_the_readme_table(capsys):
+    """examples/ur5_tracking.py prints the README's table of tracking errors per law, and
+    the Dahl law tracks best, by far."""
+    runpy.run_path(str(EXAMPLES / "ur5_tracking.py"), run_name="__main__")
+    printed = capsys.readouterr().out.strip()
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    assert printed in readme
+    rows = {r.split(" | ")[0].strip("| "): r.split(" | ") for r in printed.splitlines()[2:]}
+    dahl = float(rows["(7)-(9) Dahl observer"][2])  # largest position error while moving [mm]
+    coulomb = float(rows["(17) viscous + Coulomb"][2])
+    assert dahl < 0.05 < coulomb / 10
