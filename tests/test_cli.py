@@ -315,7 +315,12 @@ def test_simulate_ur5_uses_documented_defaults_with_a_warning(tmp_path, ur5):
             ["simulate", "--robot", "pelican", "--compensation", "dahl", "--dt", "nan"],
             "--dt must be a positive number; got nan",
         ),
-        (["simulate", "--robot", "panda", "--compensation", "dahl"], "no default task"),
+        (
+            ["simulate", "--robot", "z1", "--tip", "link06", "--compensation", "dahl"]
+            + [f"--lock={j}" for j in ("joint2", "joint3", "joint4", "joint5", "joint6")]
+            + ["--lock=jointGripper"],
+            "no default task",
+        ),
         (
             ["simulate", "--robot", "z1", "--lock", "joint4=abc", "--compensation", "dahl"],
             "--lock 'joint4=abc': expected JOINT or JOINT=VALUE with a number",

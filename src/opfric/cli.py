@@ -394,7 +394,18 @@ def _simulate_extra_lines(scen: Any, traj: Any, m: Any, move_time: float | None)
         )
     posture = scen.posture()
     if posture is not None:
+        from .control.redundancy import DAMPING_THRESHOLD, weighted_singular_values
+
         task, robot = scen.task, scen.robot
+        q_end = traj.q[-1]
+        sigma = weighted_singular_values(task.jacobian(q_end), robot.mass_matrix(q_end))
+        if sigma[-1] < DAMPING_THRESHOLD * sigma[0]:
+            lines.append(
+                f"  singularity     near one at the end: the smallest singular value of "
+                f"J M^-1/2 is {100 * sigma[-1] / sigma[0]:.2g} % of the largest (damping below "
+                f"{100 * DAMPING_THRESHOLD:g} %): the inverse is damped and the task not "
+                "exact there (docs/theory.md, 'The damping')"
+            )
         lines.append(
             f"  posture         the arm is redundant ({task.dim} outputs, {robot.nv} joints): "
             f"the start configuration in the null space, kp = {posture.kp[0]:g}, kv = "

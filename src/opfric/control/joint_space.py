@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 from .._files import write_text
 from .._validation import FloatArray, as_vector
 from ..exceptions import InvalidInputError, NonFiniteError, ShapeError
+from ..references import Reference
 from ..robot import Robot
 from ..tasks.base import TaskState
 from ..tasks.joint import JointTask
@@ -177,51 +178,65 @@ class JointSpaceController(TaskSpaceController):
             check_margins=check_margins,
         )  # fmt: skip
         self.joint_task = task
-        self.reference: JointReference | None = None
-        self._k = 0
+        #: the joint reference tracked, when one is (a task-space one is ``reference``)
+        self.joint_reference: JointReference | None = None
         self._ref = np.zeros((0, 3, robot.nv))  # (samples, theta/rate/acc, nv) on the clock
         self._eye = np.eye(robot.nv)
         if reference is not None:
             self.set_reference(reference)
 
-    def set_reference(self, reference: JointReference) -> None:
+    def set_reference(
+        self, reference: JointReference | Reference, *, q_guess: ArrayLike | None = None
+    ) -> None:
         """Track ``reference`` from the next :meth:`reset` (its time 0 is the reset).
 
-        The target ``y_desired`` becomes the reference's last angles.
+        A :class:`JointReference`, or a reference of the joint angles
+        (:class:`~opfric.MinimumJerk`, :class:`~opfric.Waypoints` of ``nv`` angles, bound to
+        the joint task and checked as by every controller; ``q_guess`` is not needed). The
+        target ``y_desired`` becomes the reference's last angles.
 
         Raises:
             ShapeError: the reference is not for ``robot.nv`` joints.
         """
         nv = self.robot.nv
+        if isinstance(reference, Reference):
+            super().set_reference(reference, q_guess=q_guess)
+            assert self._bound is not None  # just bound
+            n = int(np.floor(reference.end_time / self.dt + 1e-9)) + 1
+            samples = [self._bound.sample(k * self.dt) for k in range(max(n, 1))]
+            theta, rate, acc = (np.array([s[i] for s in samples]) for i in range(3))
+            self._store(theta, rate, acc)
+            self.joint_reference = None
+            return
         if not isinstance(reference, JointReference) or reference.nv != nv:
             got = (reference.nv,) if isinstance(reference, JointReference) else ()
             raise ShapeError("reference", got, f"a JointReference for the robot's {nv} joints")
         n = int(np.floor(reference.t[-1] / self.dt + 1e-9)) + 1
         theta, rate, acc = reference.sample(np.arange(n) * self.dt)
-        rest = np.zeros((1, 3, nv))
-        rest[0, 0] = theta[-1]  # after the end: at rest at the last angles
-        self._ref = np.concatenate((np.stack((theta, rate, acc), axis=1), rest))
-        self.reference = reference
+        self._store(theta, rate, acc)
+        self.joint_reference = reference
+        self.reference = None
+        self._bound = None
         self.y_desired = theta[-1].copy()
         self.q_desired = self.robot.q_from_angles(self.y_desired)
         self._pack()
+
+    def _store(self, theta: FloatArray, rate: FloatArray, acc: FloatArray) -> None:
+        """The reference on the clock's samples, then at rest at its last angles."""
+        rest = np.zeros((1, 3, self.robot.nv))
+        rest[0, 0] = theta[-1]  # after the end: at rest at the last angles
+        self._ref = np.concatenate((np.stack((theta, rate, acc), axis=1), rest))
 
     def set_target(self, y_desired: ArrayLike, *, q_guess: ArrayLike | None = None) -> None:
         """Regulate to the constant joint angles ``y_desired`` [rad] (drops a reference)."""
         y_d = self.task.check_output(y_desired, "y_desired")
         self._ref = np.zeros((1, 3, self.robot.nv))
         self._ref[0, 0] = y_d
-        self.reference = None
+        self.reference = self.joint_reference = None
+        self._bound = None
         self.y_desired = y_d
         self.q_desired = self.robot.q_from_angles(y_d)
         self._pack()
-
-    def reset(
-        self, q: ArrayLike, v: ArrayLike | None = None, *, z_hat0: ArrayLike | None = None
-    ) -> None:
-        """Start at ``(q, v)`` with estimate ``z_hat0``; the reference clock restarts at 0."""
-        super().reset(q, v, z_hat0=z_hat0)
-        self._k = 0
 
     def step(self, q: FloatArray, v: FloatArray, *, out: FloatArray | None = None) -> FloatArray:
         """One sample of the law: the torque [N m] for measured ``(q, v)`` (into ``out`` if
@@ -233,7 +248,7 @@ class JointSpaceController(TaskSpaceController):
         ref = self._ref
         if ref.shape[0] == 0:
             raise InvalidInputError("set_reference() or set_target() must be called before step()")
-        k = min(self._k, ref.shape[0] - 1)
+        k = min(int(self._clock[0]), ref.shape[0] - 1)  # the clock of every controller
         theta = self.joint_task.angles(q)
         error = self.task.error(ref[k, 0], theta)
         u = np.asarray(ref[k, 2] + self.kv @ (ref[k, 1] - v) + self.kp @ error, dtype=np.float64)
@@ -242,8 +257,9 @@ class JointSpaceController(TaskSpaceController):
             v
         )
         state = TaskState(theta, self._eye, None, self._eye)
+        self._reference_rows[:] = ref[k]  # recorded: last_y_desired
         self._advance(v, u, state, error)
-        self._k += 1
+        self._clock[0] += 1
         return self._result(tau, out)
 
     def check_singularity(self, q: FloatArray) -> None:
@@ -252,6 +268,6 @@ class JointSpaceController(TaskSpaceController):
     def settings(self) -> dict[str, Any]:
         """The controller's parameters, as plain data (saved with a trajectory)."""
         out = super().settings()
-        if self.reference is not None:
-            out["reference"] = repr(self.reference)
+        if self.joint_reference is not None:
+            out["reference"] = repr(self.joint_reference)
         return out

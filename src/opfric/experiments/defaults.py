@@ -161,18 +161,21 @@ def _is_regular(task: Task, q: FloatArray, max_condition: float) -> bool:
 
 
 def _draw_angles(robot: Robot, rng: np.random.Generator) -> FloatArray:
-    """Uniform joint angles in the limits shrunk by :data:`START_MARGIN`, in [-pi, pi]
-    where a joint has no usable limits (none, or a range narrower than the margins)."""
+    """Uniform joint angles in the limits shrunk by :data:`START_MARGIN` (in the middle
+    half of a range narrower than the margins, a gripper's finger), in [-pi, pi] where a
+    joint has no limits."""
     lower, upper = robot.position_limits
     angles = np.empty(robot.nv)
     for i in range(1, robot.model.njoints):
         joint = robot.model.joints[i]
         lo, hi = -np.pi, np.pi
         if joint.nq == 1:
-            lo = max(lo, float(lower[joint.idx_q]) + START_MARGIN)
-            hi = min(hi, float(upper[joint.idx_q]) - START_MARGIN)
+            low, high = float(lower[joint.idx_q]), float(upper[joint.idx_q])
+            lo, hi = max(lo, low + START_MARGIN), min(hi, high - START_MARGIN)
             if not lo < hi:
-                lo, hi = -np.pi, np.pi
+                bounded = np.isfinite(low) and np.isfinite(high) and low < high
+                margin = 0.25 * (high - low)
+                lo, hi = (low + margin, high - margin) if bounded else (-np.pi, np.pi)
         angles[joint.idx_v] = rng.uniform(lo, hi)
     return angles
 

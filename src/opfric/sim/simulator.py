@@ -321,7 +321,7 @@ def _check_start(
     and that the controller has a reference."""
     if controller.robot is not robot and controller.robot.model.nv != robot.nv:
         raise ShapeError("controller", (controller.robot.nv,), f"a controller for nv = {robot.nv}")
-    if controller.reference is None:
+    if controller.y_desired is None:
         raise InvalidInputError(
             "the controller has no target: call controller.set_target(y_d) or "
             "controller.set_reference(reference)"
