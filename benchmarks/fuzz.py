@@ -730,7 +730,13 @@ def use_defaults(robot: Any) -> dict[str, Any]:
 
 # --- running one call ----------------------------------------------------------------------
 
-_NONFINITE_ALLOWED = {("Metrics", "settling_time")}  # documented: NaN when not settled
+# documented: NaN when not settled, without a motion (a constant target), without a limit
+_NONFINITE_ALLOWED = {
+    ("Metrics", "settling_time"),
+    ("Metrics", "tracking_rms"),
+    ("Metrics", "tracking_max"),
+    ("Metrics", "joint_limit_time"),
+}
 
 
 def find_nonfinite(value: Any, path: str = "result", depth: int = 0) -> str | None:
