@@ -1,4 +1,5 @@
-"""The Pelican's dynamics in closed form (PELICAN.md), written independently of Pinocchio."""
+"""The Pelican's dynamics in closed form (docs/pelican.md, 'Dynamics in closed form'),
+written independently of Pinocchio."""
 
 from __future__ import annotations
 

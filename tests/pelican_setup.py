@@ -14,7 +14,7 @@ START, TARGET = EXP["start"], EXP["target"]
 
 
 def plant(presliding: float | None = None) -> opfric.DahlFriction:
-    """The assumed Dahl friction of PELICAN.md (optionally another presliding length)."""
+    """The assumed Dahl friction of docs/pelican.md (optionally another presliding length)."""
     fc = np.array(FRICTION["fc"])
     sigma0 = np.array(FRICTION["sigma0"]) if presliding is None else fc / presliding
     return opfric.DahlFriction(sigma0=sigma0, fc=fc, fv=FRICTION["fv"])

@@ -41,7 +41,8 @@ def test_viscous_compensation_is_held_off_target_by_presliding(pelican):
     assert np.abs(traj.v[-1]).max() < 1e-6
     bound = np.array(FRICTION["fc"]) / np.array(FRICTION["sigma0"])
     assert np.all(np.abs(traj.z[-1]) <= bound * (1 + 1e-9))
-    # the hold is the balance Kp ytilde = J M^-1 Sigma0 z (EQUATIONS.md): check it
+    # the hold is the balance Kp ytilde = J M^-1 Sigma0 z (docs/theory.md,
+    # 'Static laws (17) and (18)'): check it
     task = ctrl.task
     q_end = traj.q[-1]
     J = task.jacobian(q_end)

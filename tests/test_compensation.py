@@ -1,6 +1,6 @@
 """Tests of the friction compensations (17), (18) and the Dahl observer (7)-(9).
 
-Expected values come from EQUATIONS.md (formulas written here) or from a tight
+Expected values come from docs/theory.md (formulas written here) or from a tight
 ``solve_ivp`` Radau reference of the observer's ODE, never from the code under test.
 """
 
@@ -29,11 +29,11 @@ from opfric.exceptions import (
 )
 from opfric.friction import DahlFriction
 
-# Pelican defaults (PELICAN.md).
+# Pelican defaults (docs/pelican.md, 'Friction (assumed)').
 FV = np.array([0.5, 0.1])  # [N m s/rad]
 FC = np.array([1.5, 0.5])  # [N m]
 SIGMA0 = np.array([1500.0, 500.0])  # [N m/rad]
-K0 = np.array([0.0075, 0.0025])  # [s rad/(kg m^2)]
+K0 = np.array([0.0075, 0.0025])  # [s]
 
 
 def pelican_dahl() -> DahlFriction:
@@ -128,7 +128,7 @@ def test_observer_torque_does_not_keep_a_reference_to_v() -> None:
 OBS_V = np.array([0.0, 1e-3, -0.5, 5.0, -50.0])  # [rad/s], at rest to fast
 OBS_SIGMA0 = np.array([1500.0, 500.0, 1500.0, 500.0, 1500.0])  # [N m/rad]
 OBS_FC = np.array([1.5, 0.5, 1.5, 0.5, 1.5])  # [N m]
-OBS_K0 = np.array([0.0075, 0.0025, 0.0075, 0.0025, 0.0075])  # [s rad/(kg m^2)]
+OBS_K0 = np.array([0.0075, 0.0025, 0.0075, 0.0025, 0.0075])  # [s]
 
 
 def _observer_radau(x0: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

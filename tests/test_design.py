@@ -73,7 +73,7 @@ def test_workspace_is_seeded_within_limits_and_regular(ur5_case):
 
 
 def test_reach_of_the_pelican_approaches_its_two_links(pelican_case):
-    # the Pelican's links are 0.26 m each (PELICAN.md): the farthest tip is 0.52 m out
+    # the Pelican's links are 0.26 m each (docs/pelican.md): the farthest tip is 0.52 m out
     *_, design = pelican_case
     assert 0.515 < design.workspace.reach <= 0.52 + 1e-12
 

@@ -43,7 +43,7 @@ def paper():
 
 def test_paper_scenario_is_the_data_file(paper):
     np.testing.assert_allclose(paper.task.output(paper.q0), EXP["start"], atol=1e-9)
-    # the q2 > 0 branch of PELICAN.md: q1 = asin(0.345 / 0.52), q2 = pi - 2 q1
+    # the q2 > 0 branch of docs/pelican.md: q1 = asin(0.345 / 0.52), q2 = pi - 2 q1
     q1 = np.arcsin(0.345 / 0.52)
     np.testing.assert_allclose(paper.q0, [q1, np.pi - 2 * q1], atol=1e-8)
     np.testing.assert_array_equal(paper.target, EXP["target"])

@@ -29,7 +29,8 @@ from opfric.friction import (
     ViscousFriction,
 )
 
-# Pelican defaults (PELICAN.md): presliding length fc / sigma0 = 1 mrad on both joints.
+# Pelican defaults (docs/pelican.md, 'Friction (assumed)'): presliding length
+# fc / sigma0 = 1 mrad on both joints.
 FV = [0.5, 0.1]  # [N m s/rad]
 FC = [1.5, 0.5]  # [N m]
 SIGMA0 = [1500.0, 500.0]  # [N m/rad]
@@ -49,7 +50,7 @@ VELOCITIES = np.concatenate([SPEEDS, -SPEEDS])
 
 
 def dahl_rate(v: np.ndarray, sigma0: np.ndarray, fc: np.ndarray) -> np.ndarray:
-    """``a(v) = sigma0 |v| / fc`` [1/s] of (2), written from EQUATIONS.md."""
+    """``a(v) = sigma0 |v| / fc`` [1/s] of (2), written from docs/theory.md."""
     return np.asarray(sigma0 * np.abs(v) / fc)
 
 

@@ -37,3 +37,20 @@ def test_a_metrics_window_beyond_float_range(pelican: opfric.Robot) -> None:
     traj = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=0.01)
     with pytest.raises(GainError, match="window must be a finite positive number"):
         traj.metrics(window=-(10**400))
+
+
+def test_the_rotation_vector_chart_error_tells_the_truth(ur5: opfric.Robot) -> None:
+    """At an angle pi from the reference Jlog3 is invertible (condition number pi/2): the
+    error names the jump of the chart, not a condition number above its threshold."""
+    import pinocchio as pin
+
+    q = ur5.q_from_angles([0.2, -1.2, 1.4, -1.3, -1.4, 0.3])
+    R = ur5.frame_terms(q).rotation
+    reference = R @ pin.exp3(np.array([np.pi - 1e-5, 0.0, 0.0]))
+    task = opfric.PoseTask(ur5, orientation="rotvec", reference=reference)
+    with pytest.raises(opfric.exceptions.RepresentationSingularityError) as info:
+        task.output(q)
+    message = str(info.value)
+    assert "rotation vector jumps" in message and "reference=R_target" in message
+    assert "condition number" not in message
+    assert info.value.condition_number == pytest.approx(np.pi / 2, rel=1e-3)

@@ -21,7 +21,6 @@ README = ROOT / "README.md"
 DOCS = ROOT / "docs"
 DOCUMENTS = {"theory": DOCS / "theory.md", "pelican": DOCS / "pelican.md"}
 # files outside the repository that it once cited (split so that this file names none)
-OUTSIDE = ("EQUATIONS.md", "PELICAN.md", "../shared")
 SNIPPET_TIMEOUT = 180.0  # [s]: a block that serves a viewer and waits would hang here
 
 # Loaded first in each snippet's interpreter: refuse connections beyond this machine.
@@ -106,20 +105,6 @@ def _documents_and_readme() -> list[Path]:
     return [README, *sorted(DOCS.glob("*.md"))]
 
 
-def _outside_citations(path: Path) -> list[str]:
-    text = path.read_text(encoding="utf-8", errors="replace")
-    return [
-        f"{path.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}: {name}"
-        for name in OUTSIDE
-        for m in re.finditer(re.escape(name), text)
-    ]
-
-
-def test_readme_and_documents_cite_no_file_outside_the_repository():
-    found = [hit for path in _documents_and_readme() for hit in _outside_citations(path)]
-    assert not found, "cites files that are not in the repository:\n" + "\n".join(found)
-
-
 def _tracked_text_files() -> list[Path]:
     listed = subprocess.run(
         ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True
@@ -128,10 +113,54 @@ def _tracked_text_files() -> list[Path]:
     return [p for p in paths if p.is_file() and b"\0" not in p.read_bytes()[:8192]]
 
 
-@pytest.mark.skip(reason="citations in src/ and tests/ are replaced at integration")
+_MD_NAME = re.compile(r"(?<![\w/.:-])((?:\.\.?/)*[\w][\w./-]*\.md)(?![\w])")
+_PARENT_PATH = re.compile(r"(?<![\w/.:-])((?:\.\./)+[\w][\w./-]*)")
+
+
+# files whose strings are deliberately bad paths (the fuzz's inputs), not citations
+_ADVERSARIAL_INPUTS = {"benchmarks/fuzz.py"}
+
+
+def _dangling_references(path: Path) -> list[str]:
+    """Markdown files ``path`` names that the repository does not have, and relative paths
+    that lead out of the repository."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    bases = (path.parent, ROOT, ROOT / "docs")
+    found = []
+    for m in _MD_NAME.finditer(text):
+        name = m.group(1)
+        if not any((base / name).resolve().is_file() for base in bases):
+            found.append(f"{path.relative_to(ROOT)}: {name}")
+    for m in _PARENT_PATH.finditer(text):
+        target = (path.parent / m.group(1)).resolve()
+        if not target.is_relative_to(ROOT):
+            found.append(f"{path.relative_to(ROOT)}: {m.group(1)} (outside the repository)")
+    return found
+
+
 def test_no_tracked_file_cites_a_file_outside_the_repository():
-    found = [hit for path in _tracked_text_files() for hit in _outside_citations(path)]
+    """Every ``*.md`` a tracked file names is in the repository, and no relative path leads
+    out of it: a user who clones the project can look up everything it cites."""
+    found = [
+        hit
+        for path in _tracked_text_files()
+        if path.relative_to(ROOT).as_posix() not in _ADVERSARIAL_INPUTS
+        for hit in _dangling_references(path)
+    ]
     assert not found, "cites files that are not in the repository:\n" + "\n".join(found)
+
+
+def test_the_reference_check_catches_a_dangling_citation(tmp_path):
+    stray = ROOT / "docs" / f"_probe_{os.getpid()}.txt"
+    missing, outside = "THEORY_NOTES" + ".md", "/".join(["..", "..", "elsewhere", "notes"])
+    stray.write_text(f"see {missing} and {outside} for the maths, docs/theory.md for more")
+    try:
+        assert [h.split(": ", 1)[1] for h in _dangling_references(stray)] == [
+            missing,
+            f"{outside} (outside the repository)",
+        ]
+    finally:
+        stray.unlink()
 
 
 def _headings(path: Path) -> list[str]:

@@ -206,7 +206,7 @@ class ControlParam(IntEnum):
     FV = 2  #: (nv,) [N m s/rad]
     FC = 3  #: (nv,) [N m]
     SIGMA0 = 4  #: (nv,) [N m/rad]
-    K0 = 5  #: (nv,) [s rad/(kg m^2)]
+    K0 = 5  #: (nv,) [s]
     PSI_PER_SPEED = 6  #: sigma0 / fc (nv,) [1/rad]
     POSTURE_KP = 7  #: the posture's K_q per joint (nv,) [1/s^2]
     POSTURE_KV = 8  #: the posture's D_q per joint (nv,) [1/s]

@@ -598,7 +598,7 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
     sim.add_argument("--kp", nargs="+", type=float, help="Kp [1/s^2]: one value or one per output")
     sim.add_argument("--kv", nargs="+", type=float, help="Kv [1/s]: one value or one per output")
     sim.add_argument(
-        "--k0", nargs="+", type=float, help="K0 [s rad/(kg m^2)]: one value or one per joint"
+        "--k0", nargs="+", type=float, help="K0 [s]: one value or one per joint"
     )
     sim.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     sim.add_argument(

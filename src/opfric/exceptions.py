@@ -243,15 +243,25 @@ class JointLimitError(InvalidInputError):
 class SingularityError(OpfricError):
     """The analytical Jacobian is (nearly) singular at a configuration."""
 
-    def __init__(self, q: Any, condition_number: float, threshold: float, kind: str) -> None:
+    def __init__(
+        self,
+        q: Any,
+        condition_number: float,
+        threshold: float,
+        kind: str,
+        *,
+        reason: str | None = None,
+    ) -> None:
         self.q = q
         self.condition_number = condition_number
         self.threshold = threshold
         self.kind = kind
-        super().__init__(
-            f"{kind} singularity at q = {q!r}: condition number of J is "
-            f"{condition_number:.3g}, above the threshold {threshold:.3g}"
+        self.reason = reason
+        why = reason or (
+            f"condition number of J is {condition_number:.3g}, above the threshold "
+            f"{threshold:.3g}"
         )
+        super().__init__(f"{kind} singularity at q = {q!r}: {why}")
 
 
 class KinematicSingularityError(SingularityError):
@@ -273,10 +283,13 @@ class RepresentationSingularityError(SingularityError):
         pitch: float | None = None,
         *,
         detail: str | None = None,
+        reason: str | None = None,
     ) -> None:
         self.pitch = pitch
         self.detail = detail if detail is not None else f"pitch = {pitch:.4f} rad"
-        super().__init__(q, condition_number, threshold, f"representation ({self.detail})")
+        super().__init__(
+            q, condition_number, threshold, f"representation ({self.detail})", reason=reason
+        )
 
 
 class InverseKinematicsError(OpfricError):

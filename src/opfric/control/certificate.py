@@ -163,7 +163,7 @@ def observer_gains_for_rate(
     """Observer gains K0 giving each joint the error decay ``rate`` [1/s] at ``q``.
 
     At rest (11) is ``d/dt ztilde = -K0 M^-1 Sigma0 ztilde``; taking only the diagonal
-    of ``M^-1``, ``K0_i = rate / ((M^-1)_ii sigma0_i)`` [s rad/(kg m^2)]: the diagonal of
+    of ``M^-1``, ``K0_i = rate / ((M^-1)_ii sigma0_i)`` [s]: the diagonal of
     ``K0 M^-1 Sigma0`` is then ``rate``. Its smallest eigenvalue (the certificate's
     ``c2_sharp``) is below ``rate`` when the joints are coupled, and the paper's ``c2``
     lower still (see the module docstring). A starting point for arms without identified

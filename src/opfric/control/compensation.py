@@ -58,7 +58,7 @@ class ObserverGains(NamedTuple):
 
     Attributes:
         sigma0: the bristle stiffnesses ``Sigma0`` it assumes [N m/rad], shape (n,).
-        k0: the diagonal of its gain ``K0`` [s rad/(kg m^2)], shape (n,).
+        k0: the diagonal of its gain ``K0`` [s], shape (n,).
     """
 
     sigma0: FloatArray

@@ -47,7 +47,7 @@ class DahlObserver(Compensation):
 
     Args:
         dahl: The friction model whose ``sigma0``, ``fc`` and ``fv`` the controller uses.
-        k0: Diagonal of the observer gain ``K0``, ``> 0`` [s rad/(kg m^2)], a scalar or
+        k0: Diagonal of the observer gain ``K0``, ``> 0`` [s], a scalar or
             shape (n,) with ``n = dahl.n_joints``.
         method: ``"exact"`` (default) or ``"euler"``.
 
@@ -69,7 +69,7 @@ class DahlObserver(Compensation):
         n = dahl.n_joints
         self._dahl = dahl
         self._method: ObserverMethod = method
-        self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s rad/(kg m^2)]
+        self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s]
         self._k0.setflags(write=False)
         self._sigma0 = dahl.sigma0  # (n,) [N m/rad]
         self._fv = dahl.fv  # (n,) [N m s/rad]
@@ -100,7 +100,7 @@ class DahlObserver(Compensation):
 
     @property
     def k0(self) -> FloatArray:
-        """Diagonal of ``K0`` [s rad/(kg m^2)], read-only, shape (n,)."""
+        """Diagonal of ``K0`` [s], read-only, shape (n,)."""
         return self._k0
 
     @property

@@ -35,7 +35,7 @@ class LuGreObserver(Compensation):
 
     Args:
         lugre: the controller's LuGre model (sigma0, sigma1, sigma2, fc, fs, vs).
-        k0: diagonal of the observer gain K0 [s rad/(kg m^2)], positive, shape (n,).
+        k0: diagonal of the observer gain K0 [s], positive, shape (n,).
 
     Raises:
         WrongTypeError: ``lugre`` is not a :class:`~opfric.friction.LuGreFriction`.
@@ -47,7 +47,7 @@ class LuGreObserver(Compensation):
             raise WrongTypeError("lugre", lugre, "LuGreFriction")
         self._lugre = lugre
         n = lugre.n_joints
-        self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s rad/(kg m^2)]
+        self._k0 = positive_per_joint("k0", k0, n)  # (n,) [s]
         self._x = np.zeros(n)  # (n,) observer state [rad]
         self._v_last = np.zeros(n)  # (n,) [rad/s]
 
@@ -66,7 +66,7 @@ class LuGreObserver(Compensation):
 
     @property
     def k0(self) -> FloatArray:
-        """Diagonal of K0 [s rad/(kg m^2)], shape (n,)."""
+        """Diagonal of K0 [s], shape (n,)."""
         return self._k0
 
     @property

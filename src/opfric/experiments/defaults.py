@@ -60,7 +60,7 @@ KV = 25.0
 DT = 1e-3
 #: simulated time [s]
 DURATION = 5.0
-#: encoder resolution [counts per revolution] (the Pelican's assumed value, PELICAN.md)
+#: encoder resolution [counts per revolution] (the Pelican's assumed value, docs/pelican.md)
 COUNTS_PER_REV = 655_360
 
 #: LuGre plant built from the Dahl data: fs = LUGRE_STICTION_RATIO * fc, Stribeck
@@ -94,7 +94,7 @@ def default_friction(robot: Robot) -> DahlFriction:
 
 
 def default_observer_gains(robot: Robot, q: FloatArray, friction: DahlFriction) -> FloatArray:
-    """K0 giving every joint the decay :data:`OBSERVER_RATE` at ``q`` [s rad/(kg m^2)]."""
+    """K0 giving every joint the decay :data:`OBSERVER_RATE` at ``q`` [s]."""
     return observer_gains_for_rate(robot, q, friction.sigma0, rate=OBSERVER_RATE)
 
 

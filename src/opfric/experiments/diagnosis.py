@@ -9,7 +9,7 @@ balance) and classifies it:
 - ``"held"``: off the target by ``band`` or more and not moving by ``band``. At rest
   the closed loop (7) with a static law gives ``qdd = u - M^-1 f`` and ``u = J^-1 Kp
   ytilde``, so a hold by presliding friction satisfies ``Kp ytilde = J M^-1 Sigma0 z``
-  (EQUATIONS.md): its residual is reported;
+  (docs/theory.md, 'Static laws (17) and (18)'): its residual is reported;
 - ``"moving"``: anything else (still approaching, or drifting).
 
 The explanation sentence quotes the measured numbers, so it changes when the run does.

@@ -179,7 +179,7 @@ def observer_check(
     move_time: float | None = None,
 ) -> ObserverCheck | None:
     """Run the Dahl law with the plant's bristles deflected at the start and compare
-    |zhat - z| with ``c1 exp(-c2 t)`` (EQUATIONS.md, after (11)).
+    |zhat - z| with ``c1 exp(-c2 t)`` (docs/theory.md, 'Observer rate').
 
     ``z0_i = +-deflection * fc_i / sigma0_i`` with alternating signs, ``zhat(0) = 0``.
     The sampling floor comes from ``reference``, the same law run from ``zhat(0) = z(0)``

@@ -150,7 +150,7 @@ def header(scenario: Scenario, *, velocity: str, cutoff_hz: float, duration: flo
             f"K0 = diag({_list(scenario.k0, 'g')})",
             f"  plant: {plant} friction, fc = [{_list(f.fc, 'g')}] N m, "
             f"sigma0 = [{_list(f.sigma0, 'g')}] N m/rad, fv = [{_list(f.fv, 'g')}] N m s/rad "
-            "(assumed, PELICAN.md)",
+            "(assumed, docs/pelican.md)",
             f"  encoder: {scenario.counts_per_rev:.0f} counts/rev ({resolution:.3g} rad); "
             f"velocity by {velocity_description(velocity, cutoff_hz)}: one count per sample "
             f"is {resolution / scenario.dt:.3g} rad/s",

@@ -4,7 +4,7 @@
 ``robots/NAME/NAME.toml``: ``[robot]``, ``[friction]``, ``[control]``, ``[sensor]``,
 ``[experiment]``), fills what is missing from :mod:`opfric.experiments.defaults`, and
 applies the caller's overrides. The resulting :class:`Scenario` builds the four
-controllers of EQUATIONS.md, the two sensors, and runs the closed loop.
+controllers of docs/theory.md, the two sensors, and runs the closed loop.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ class Scenario:
         plant_name: one of :data:`PLANT_FRICTIONS`.
         kp: Kp [1/s^2], shape (dim, dim).
         kv: Kv [1/s], shape (dim, dim).
-        k0: diagonal of the observer gain K0 [s rad/(kg m^2)], shape (nv,).
+        k0: diagonal of the observer gain K0 [s], shape (nv,).
         dt: sampling period [s].
         duration: simulated time [s].
         counts_per_rev: encoder resolution [counts per revolution].
@@ -295,7 +295,7 @@ def build_scenario(
             file's model, else Dahl).
         kp: gain Kp [1/s^2]: a scalar, a diagonal or a matrix.
         kv: gain Kv [1/s]: a scalar, a diagonal or a matrix.
-        k0: diagonal of the observer gain [s rad/(kg m^2)], a scalar or one per joint.
+        k0: diagonal of the observer gain [s], a scalar or one per joint.
         dt: sampling period [s].
         duration: simulated time [s].
 

@@ -121,7 +121,7 @@ class StudyGains:
     Attributes:
         kp: Kp [1/s^2]: a scalar, a diagonal or a matrix.
         kv: Kv [1/s]: a scalar, a diagonal or a matrix.
-        k0: the observer gain K0 [s rad/(kg m^2)], a scalar or one per joint.
+        k0: the observer gain K0 [s], a scalar or one per joint.
         dt: the sample period [s].
     """
 

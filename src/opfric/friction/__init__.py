@@ -2,7 +2,7 @@
 
 Static: :class:`ViscousFriction` and :class:`ViscousCoulombFriction`. Dynamic, with a
 bristle state integrated exactly by ``step``: :class:`DahlFriction` (equations (2)-(3)
-of EQUATIONS.md) and :class:`LuGreFriction`.
+of docs/theory.md) and :class:`LuGreFriction`.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ __all__ = ["ViscousCoulombFriction"]
 class ViscousCoulombFriction(FrictionModel):
     """Static viscous + Coulomb friction, per joint: ``f = Fv v + Fc sign(v)``.
 
-    This is the friction that the compensation (17) of EQUATIONS.md assumes, and the
+    This is the friction that the compensation (17) of docs/theory.md assumes, and the
     sliding curve that Dahl friction (2)-(3) tends to at constant speed. ``sign(0) = 0``:
     at rest the model gives no torque (it cannot hold the arm, unlike Dahl friction).
     It has no state (``state_dim == 0``); ``z`` is a shape-(0,) array and is ignored.

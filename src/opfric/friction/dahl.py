@@ -1,4 +1,4 @@
-"""Dahl friction, equations (2)-(3) of EQUATIONS.md: the plant's friction."""
+"""Dahl friction, equations (2)-(3) of docs/theory.md: the plant's friction."""
 
 from __future__ import annotations
 

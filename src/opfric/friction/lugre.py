@@ -19,7 +19,7 @@ class LuGreFriction(FrictionModel):
         g(v)  = fc + (fs - fc) exp(-(v / vs)^2)
         f     = sigma0 z + sigma1 dz/dt + sigma2 v
 
-    It extends Dahl friction (2)-(3) of EQUATIONS.md (``fs = fc``, ``sigma1 = 0`` is
+    It extends Dahl friction (2)-(3) of docs/theory.md (``fs = fc``, ``sigma1 = 0`` is
     Dahl) with the Stribeck effect: the breakaway level ``fs`` at low speed decays to the
     Coulomb level ``fc`` over a speed ``vs``. In steady sliding
     ``f -> g(v) sign(v) + sigma2 v``. The set ``|z| <= fs / sigma0`` is invariant.

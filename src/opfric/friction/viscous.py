@@ -15,7 +15,7 @@ __all__ = ["ViscousFriction"]
 class ViscousFriction(FrictionModel):
     """Linear viscous friction, per joint: ``f = Fv v``.
 
-    This is the friction that the compensation (18) of EQUATIONS.md assumes. It has no
+    This is the friction that the compensation (18) of docs/theory.md assumes. It has no
     state (``state_dim == 0``); ``z`` is a shape-(0,) array and is ignored.
 
     Args:

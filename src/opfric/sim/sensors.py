@@ -62,7 +62,7 @@ class EncoderSensor(Sensor):
 
     Args:
         counts_per_rev: encoder resolution [counts per revolution] (655,360 is the
-            assumed value for the Pelican, PELICAN.md).
+            assumed value for the Pelican, docs/pelican.md).
         velocity: ``"backward"`` or ``"filtered"``.
         cutoff_hz: cut-off of the ``"filtered"`` estimate [Hz].
         noise_counts: standard deviation of the angle noise [counts] before rounding.

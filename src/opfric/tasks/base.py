@@ -119,7 +119,12 @@ class Task(ABC):
             return self.evaluate(self.robot.frame_terms(qq, vv, self.frame_id))
         except RepresentationSingularityError as exc:
             raise RepresentationSingularityError(
-                qq.tolist(), exc.condition_number, exc.threshold, exc.pitch, detail=exc.detail
+                qq.tolist(),
+                exc.condition_number,
+                exc.threshold,
+                exc.pitch,
+                detail=exc.detail,
+                reason=exc.reason,
             ) from None
 
     def output(self, q: ArrayLike) -> FloatArray:

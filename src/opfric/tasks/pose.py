@@ -107,7 +107,9 @@ def _skew(w: FloatArray) -> FloatArray:
 def log3_jacobian(theta: FloatArray) -> FloatArray:
     """``Jlog3(theta)``: ``d/dt log3(R) = Jlog3 omega_body`` (Pinocchio's ``pin.Jlog3``).
 
-    ``Jlog3 = I + [theta]x / 2 + a(|theta|) [theta]x^2``; singular at ``|theta| = pi``.
+    ``Jlog3 = I + [theta]x / 2 + a(|theta|) [theta]x^2``. It stays invertible up to
+    ``|theta| = pi`` (condition number pi/2 there), but the chart itself jumps at ``pi``:
+    ``theta`` and ``-theta`` are the same rotation.
     """
     a, _ = _log3_coefficient(float(np.linalg.norm(theta)))
     k = _skew(theta)
@@ -139,9 +141,10 @@ class PoseTask(Task):
     With ``orientation="rotvec"`` (beyond the paper) the orientation is the rotation
     vector ``theta = log3(R_ref' R)`` relative to a ``reference`` rotation (default the
     world frame): ``J_o = Jlog3(theta) R' J_w`` (``R' J_w`` is the body angular Jacobian),
-    ``dJ_o/dt = dJlog3/dt R' J_w - Jlog3 [omega_b]x R' J_w + Jlog3 R' dJ_w``. It is
-    singular only at an angle pi from the reference: take the target's orientation as the
-    reference and regulation never comes near it.
+    ``dJ_o/dt = dJlog3/dt R' J_w - Jlog3 [omega_b]x R' J_w + Jlog3 R' dJ_w``. Its only
+    trouble is an angle pi from the reference, where the rotation vector jumps (``theta`` and
+    ``-theta`` are one rotation): take the target's orientation as the reference and
+    regulation never comes near it.
 
     Args:
         robot: a 6-DOF arm.
@@ -233,7 +236,16 @@ class PoseTask(Task):
         if np.pi - angle < 2.0 * np.pi / self.max_condition:
             cond = float(np.linalg.cond(log3_jacobian(theta)))
             raise RepresentationSingularityError(
-                None, cond, self.max_condition, detail=f"rotation angle {angle:.4f} rad ~ pi"
+                None,
+                cond,
+                self.max_condition,
+                detail=f"rotation angle {angle:.4f} rad ~ pi",
+                reason=(
+                    f"the tip is {np.pi - angle:.3g} rad from an angle pi from the task's "
+                    "reference rotation, where the rotation vector jumps (theta and -theta "
+                    "are the same rotation there); take a reference near the target "
+                    "(PoseTask(..., reference=R_target))"
+                ),
             )
         j_log = log3_jacobian(theta)
         Jg = terms.jacobian
