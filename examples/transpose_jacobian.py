@@ -2,10 +2,15 @@
 
 From y = (0.345, 0) to (-0.345, 0) the resolved-acceleration law (7) keeps y2 = 0 and
 drives the tip through the shoulder, where det J = 0; the transpose-Jacobian law swings
-the arm round. Both with the Dahl observer.
+the arm round, clear of the singularity, and reaches the target on the other elbow branch:
+its elbow turns through pi, past the URDF's +-pi limit, and opfric says so with a
+JointLimitWarning (a real arm with a stop there would need another path). Both with the
+Dahl observer.
 
     .venv/bin/python examples/transpose_jacobian.py
 """
+
+import warnings
 
 import opfric
 
@@ -27,8 +32,12 @@ laws = {
 for name, ctrl in laws.items():
     ctrl.set_target(target, q_guess=[-q0[0], q0[1]])
     try:
-        traj = opfric.simulate(robot, ctrl, friction=plant, q0=q0, duration=5.0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", opfric.exceptions.OpfricWarning)
+            traj = opfric.simulate(robot, ctrl, friction=plant, q0=q0, duration=5.0)
     except opfric.exceptions.SimulationError as exc:
         print(f"{name}: stopped after {exc.trajectory.duration:.2f} s: {exc}")
     else:
         print(f"{name}: final pose error {traj.metrics().final_error:.1e} m")
+        for w in caught:
+            print(f"  {w.category.__name__}: {w.message}")

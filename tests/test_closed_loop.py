@@ -102,7 +102,12 @@ def test_forward_euler_observer_diverges_at_1ms(pelican):
     friction = plant(1e-3)
     ctrl, q0 = controller(pelican, observer(friction, method="euler"))
     try:
-        with np.errstate(over="ignore", invalid="ignore"):
+        # the blown-up estimate saturates the torque and throws the arm about: both said
+        with (
+            np.errstate(over="ignore", invalid="ignore"),
+            pytest.warns(opfric.exceptions.SaturationWarning),
+            pytest.warns(opfric.exceptions.JointLimitWarning),
+        ):
             traj = opfric.simulate(pelican, ctrl, friction=friction, q0=q0, duration=4.0)
     except SimulationError as exc:
         traj = exc.trajectory

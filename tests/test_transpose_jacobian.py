@@ -83,7 +83,10 @@ def test_it_reaches_a_target_that_resolved_acceleration_cannot(pelican):
     with pytest.raises(SimulationSingularityError):
         opfric.simulate(pelican, ra, friction=friction, q0=q0, duration=5.0)
     tj, _ = _tj(pelican, observer(friction), target=target, max_condition=100)
-    traj = opfric.simulate(pelican, tj, friction=friction, q0=q0, duration=5.0)
+    # it ends on the other elbow branch: the elbow turns through pi, past the URDF's limit
+    with pytest.warns(opfric.exceptions.JointLimitWarning, match="joint 'elbow' reached"):
+        traj = opfric.simulate(pelican, tj, friction=friction, q0=q0, duration=5.0)
+    assert abs(traj.q[-1, 1]) > np.pi
     assert traj.status == "complete"
     assert traj.metrics().final_error < 1e-6
     cond = [tj.task.condition_number(tj.task.state(q)) for q in traj.q[::10]]
