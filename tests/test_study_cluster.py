@@ -97,15 +97,25 @@ def test_a_killed_worker_is_replaced_and_its_run_redone(tmp_path, external_clust
     killed = []
 
     def kill_once(p):
-        if p.done == 1 and not killed:
-            children = psutil.Process(worker.pid).children(recursive=True)
-            assert children, "the nanny has no worker process"
-            for child in children:
+        # after the first row, while rows remain (rows may arrive together under load);
+        # only the worker processes: multiprocessing's helpers stay, as a crash leaves them
+        if 1 <= p.done < p.total and not killed:
+            workers = [
+                child
+                for child in psutil.Process(worker.pid).children(recursive=True)
+                if not any(
+                    helper in " ".join(child.cmdline())
+                    for helper in ("resource_tracker", "forkserver", "semaphore_tracker")
+                )
+            ]
+            assert workers, "the nanny has no worker process"
+            for child in workers:
                 child.kill()
-            killed.extend(children)
+            killed.extend(workers)
 
     result = run_study(spec, scheduler=address, out=out, progress=kill_once)
-    assert killed and result.missing == []
+    assert killed, "the progress never came between the first and the last row"
+    assert result.missing == [], result.missing
     _, records = read_results(out)
     pairs = collections.Counter((r["run"], r["law"]) for r in records)
     assert len(pairs) == 6 and set(pairs.values()) == {1}
