@@ -421,8 +421,13 @@ def test_gains_file_round_trip(ur5_case, tmp_path):
     np.testing.assert_array_equal(gains.k0, design.k0)
     assert gains.dt == design.dt and list(gains.joints) == robot.joint_names
     gains.check(robot)
-    with pytest.raises(InvalidInputError, match="designed for the joints"):
+    with pytest.raises(InvalidInputError, match="designed for robot 'ur5', not 'pelican'"):
         gains.check(opfric.load_robot("pelican"))
+    with pytest.raises(InvalidInputError, match="designed for robot 'ur5', not 'ur10'"):
+        gains.check(opfric.load_robot("ur10"))  # the same joint names, another arm
+    locked = opfric.load_robot("ur5", locked_joints=["wrist_3_joint"])
+    with pytest.raises(InvalidInputError, match="designed for the joints"):
+        gains.check(locked)
     assert tomllib.loads(path.read_text())["design"]["bandwidth"] == design.bandwidth
 
 

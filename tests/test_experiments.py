@@ -13,6 +13,7 @@ import pytest
 
 import opfric
 from opfric.control.certificate import certificate
+from opfric.design import default_design
 from opfric.exceptions import (
     ChoiceError,
     InvalidInputError,
@@ -107,12 +108,16 @@ def test_ur5_gets_the_documented_defaults(ur5):
     np.testing.assert_allclose(scen.friction.fc, fc)
     np.testing.assert_allclose(scen.friction.presliding_length, defaults.PRESLIDING_LENGTH)
     np.testing.assert_allclose(scen.friction.fv, defaults.VISCOUS_PER_COULOMB * fc)
-    k0 = opfric.control.observer_gains_for_rate(
-        ur5, scen.q0, scen.friction.sigma0, rate=defaults.OBSERVER_RATE
-    )
-    np.testing.assert_allclose(scen.k0, k0)
-    np.testing.assert_array_equal(scen.kp, defaults.KP * np.eye(6))
+    # the gains are the design's for this task and friction at the 1 ms asked
+    design = default_design(ur5, scen.task, scen.friction, dt=defaults.DT)
+    assert scen.design is not None and scen.dt == design.dt == defaults.DT
+    np.testing.assert_array_equal(scen.kp, np.diag(design.kp))
+    np.testing.assert_array_equal(scen.kv, np.diag(design.kv))
+    np.testing.assert_array_equal(scen.k0, design.k0)
     assert any(d.startswith("Dahl friction") for d in scen.defaulted)
+    (gains,) = [d for d in scen.defaulted if d.startswith("Kp = [")]
+    assert "decided by the effort limit" in gains
+    assert not any(d.startswith("dt =") for d in scen.defaulted)  # 1 ms was enough
     # the neutral configuration is singular for a UR arm; the default start is not
     with pytest.raises(KinematicSingularityError):
         scen.task.check(ur5.neutral())

@@ -169,7 +169,7 @@ def test_bad_study_input():
         StudySpec(seed=-1)
     with pytest.raises(InvalidInputError, match="names a law twice"):
         StudySpec(compensations=("dahl", "dahl"))
-    with pytest.raises(ShapeError, match=r"friction model has shape \(3,\); expected \(2,\)"):
+    with pytest.raises(ShapeError, match=r"friction has shape \(3,\); expected \(2,\)"):
         study_scenario(StudySpec().with_friction(DahlFriction([1.0] * 3, [1.0] * 3, [0.0] * 3)))
 
 
@@ -327,7 +327,8 @@ def test_study_command_on_another_arm(tmp_path, capsys, ur5):
     args = ["study", "--robot", "ur5", "--runs", "1", "--duration", "1", "--workers", "1"]
     assert main([*args, "--compensations", "coulomb,dahl", "--out", str(out)]) == 0
     err = capsys.readouterr().err
-    assert "documented defaults of opfric.experiments.defaults are used" in err
+    assert "defaulted (the documented defaults of opfric.experiments.defaults" in err
+    assert "from the design (opfric.design.default_design)" in err
     settings, records = read_results(out)
     assert settings["robot"] == "ur5" and len(records) == 2
     assert {r["law"] for r in records} == {"coulomb", "dahl"}
@@ -360,7 +361,8 @@ def test_gains_file_sets_the_controllers_gains(tmp_path, capsys, scenario):
     gains = tmp_path / "gains.toml"
     gains.write_text(
         f'[gains]\nformat = "{FORMAT}"\nversion = {FORMAT_VERSION}\nrobot = "pelican"\n'
-        'task = "PositionTask"\njoints = ["shoulder", "elbow"]\ndt = 0.001\n'
+        "task = \"PositionTask(axes='xz', frame='tip')\"\n"
+        'joints = ["shoulder", "elbow"]\ndt = 0.001\n'
         "kp = [80.0, 60.0]\nkv = [18.0, 16.0]\nk0 = [0.01, 0.004]\n"
     )
     out = tmp_path / "s.csv"

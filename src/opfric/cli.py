@@ -46,11 +46,16 @@ from .exceptions import (
     SimulationInterruptedError,
     TrajectoryFileError,
 )
-from .identify.commands import add_friction_file_options, with_friction_files
+from .identify.commands import (
+    add_friction_file_options,
+    controller_friction_file,
+    with_plant_friction_file,
+)
 from .identify.commands import register as register_identification
 
 if TYPE_CHECKING:
     from .experiments.paper import ExperimentResult
+    from .robot import Robot
 
 EXIT_OK = 0
 #: the run failed: divergence, singularity, saturation, a result that was not written
@@ -137,6 +142,59 @@ def _passing_warnings(caught: list[warnings.WarningMessage]) -> Iterator[None]:
             caught.extend(recorded)
     for w in recorded:
         warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+# --- the robot options, shared by every command that loads an arm -------------------------
+
+#: the API arguments of :func:`~opfric.load_robot` the robot options set, by their flags
+ROBOT_FLAGS = {"locked_joints": "--lock", "tip": "--tip"}
+
+
+def add_robot_options(parser: argparse.ArgumentParser, *, default: str | None = None) -> None:
+    """``--robot NAME_OR_URDF`` (required unless ``default`` is given), ``--tip FRAME`` and
+    ``--lock JOINT[=VALUE]`` (repeatable): what :func:`robot_from_args` loads."""
+    parser.add_argument(
+        "--robot",
+        required=default is None,
+        default=default,
+        metavar="NAME_OR_URDF",
+        help="'pelican', 'ur5', a.urdf" + ("" if default is None else f" (default {default})"),
+    )
+    parser.add_argument("--tip", metavar="FRAME", help="end-effector frame")
+    parser.add_argument(
+        "--lock",
+        action="append",
+        metavar="JOINT[=VALUE]",
+        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
+    )
+
+
+def parse_locks(specs: Sequence[str] | None) -> dict[str, float | None]:
+    """The joints of ``--lock JOINT`` (at neutral) or ``--lock JOINT=VALUE`` [rad or m], as
+    the ``locked_joints`` of :func:`~opfric.load_robot`.
+
+    Raises:
+        InvalidInputError: a VALUE that is not a number.
+    """
+    locks: dict[str, float | None] = {}
+    for spec in specs or ():
+        name, sep, value = spec.partition("=")
+        try:
+            locks[name] = float(value) if sep else None
+        except ValueError:
+            raise InvalidInputError(
+                f"--lock {spec!r}: expected JOINT or JOINT=VALUE with a number"
+            ) from None
+    return locks
+
+
+def robot_from_args(args: argparse.Namespace) -> Robot:
+    """The arm of :func:`add_robot_options`' flags; a bad tip or lock is an error naming
+    its flag."""
+    from .robot import load_robot
+
+    with flags(ROBOT_FLAGS):
+        return load_robot(args.robot, tip=args.tip, locked_joints=parse_locks(args.lock))
 
 
 # --- reproduce ---------------------------------------------------------------------------
@@ -286,17 +344,16 @@ _SIMULATE_FLAGS = {
     "dt": "--dt",
     "duration": "--duration",
     "cutoff_hz": "--cutoff",
-    "locked_joints": "--lock",
-    "tip": "--tip",
     "move_time": "--move-time",
+    **ROBOT_FLAGS,
 }
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .design import load_gains
     from .experiments import build_scenario, diagnose, measured_velocity
     from .experiments.report import verdict
     from .experiments.scenario import COMPENSATION_LABELS, describe_output
-    from .robot import load_robot
 
     for path, flag, what in ((args.out, "--out", "trajectory"), (args.plot, "--plot", "figure")):
         if path:
@@ -305,27 +362,26 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     # the start angles are q0 in the API: given by --q0, solved from --start, or the data's
     names["q0"] = "--q0" if args.q0 else "--start" if args.start else "the start (data file)"
     with flags(names):
-        robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
+        robot = robot_from_args(args)
         scen = build_scenario(
             robot,
             target=args.target,
             start=args.start,
             q0=args.q0,
             plant=args.friction,
+            friction=controller_friction_file(robot, args),  # --friction-file
+            gains=load_gains(args.gains_file) if args.gains_file else None,
             kp=args.kp,
             kv=args.kv,
             k0=args.k0,
             dt=args.dt,
             duration=args.duration,
         )
-        scen = with_friction_files(scen, robot, args)  # --friction-file, --plant-friction-file
+        scen = with_plant_friction_file(scen, robot, args)  # --plant-friction-file
         sensor_options = {"velocity": args.velocity, "cutoff_hz": args.cutoff}
         scen.sensor(args.sensor, **sensor_options)  # a bad --cutoff is refused now
     if scen.defaulted:
-        _err(
-            f"warning: robot {robot.name!r} has no data for these, so the documented defaults "
-            f"of opfric.experiments.defaults are used: {'; '.join(scen.defaulted)}"
-        )
+        _err(f"warning: {scen.defaulted_line()}")
     caught: list[warnings.WarningMessage] = []
     try:
         with flags(names), _passing_warnings(caught):
@@ -422,20 +478,6 @@ def _simulate_extra_lines(scen: Any, traj: Any, m: Any, move_time: float | None)
     return lines
 
 
-def _locks(specs: Sequence[str] | None) -> dict[str, float | None]:
-    """``--lock JOINT`` (at neutral) or ``--lock JOINT=VALUE`` [rad or m]."""
-    locks: dict[str, float | None] = {}
-    for spec in specs or ():
-        name, sep, value = spec.partition("=")
-        try:
-            locks[name] = float(value) if sep else None
-        except ValueError:
-            raise InvalidInputError(
-                f"--lock {spec!r}: expected JOINT or JOINT=VALUE with a number"
-            ) from None
-    return locks
-
-
 # --- play and bench ----------------------------------------------------------------------
 
 
@@ -478,9 +520,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     code = bench_main(json_path=args.json, quick=args.quick)
     return code if isinstance(code, int) else EXIT_OK
-
-
-# --- the parser --------------------------------------------------------------------------
 
 
 # --- the parser --------------------------------------------------------------------------
@@ -558,20 +597,13 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
         help="one closed-loop run on any arm",
         description="Simulate one run. A bundled robot's data file supplies the friction, "
         "gains, start and target; other arms get the documented defaults of "
-        "opfric.experiments.defaults (with a warning). Flags override both. The last "
+        "opfric.experiments.defaults and gains designed for them (opfric.design."
+        "default_design), with a warning that says which and why. A gains file and the "
+        "flags override both. The last "
         "line is the run's verdict (converged, held, chattering, moving, saturated); the "
         "exit code is 1 when the run failed (diverged, singular, saturated).",
     )
-    sim.add_argument(
-        "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
-    )
-    sim.add_argument("--tip", metavar="FRAME", help="end-effector frame")
-    sim.add_argument(
-        "--lock",
-        action="append",
-        metavar="JOINT[=VALUE]",
-        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
-    )
+    add_robot_options(sim)
     sim.add_argument(
         "--compensation",
         required=True,
@@ -595,6 +627,12 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
         help="the plant's friction (default: the data's, Dahl)",
     )
     add_friction_file_options(sim)
+    sim.add_argument(
+        "--gains-file",
+        metavar="GAINS.toml",
+        help="Kp, Kv, K0 and dt from a gains file (opfric design --out), designed for this "
+        "arm and task; --kp, --kv, --k0, --dt override its entries",
+    )
     sim.add_argument("--kp", nargs="+", type=float, help="Kp [1/s^2]: one value or one per output")
     sim.add_argument("--kv", nargs="+", type=float, help="Kv [1/s]: one value or one per output")
     sim.add_argument(

@@ -428,22 +428,32 @@ class Robot:
         )
 
     @property
+    def urdf_dynamics(self) -> tuple[FloatArray, FloatArray]:
+        """The description's ``<dynamics damping="..." friction="..."/>`` per joint:
+        ``(damping, friction)``, the viscous coefficient [N m s/rad] and the Coulomb level
+        [N m], each (nv,), 0 where a joint gives none (Pinocchio's ``model.damping`` and
+        ``model.friction``)."""
+        return (
+            np.array(self.model.damping, dtype=float),
+            np.array(self.model.friction, dtype=float),
+        )
+
+    @property
     def urdf_friction(self) -> ViscousCoulombFriction | None:
         """The joint friction the description gives, or ``None`` if it gives none.
 
         A URDF's ``<dynamics damping="..." friction="..."/>`` is the viscous coefficient
-        [N m s/rad] and the Coulomb level [N m] of a joint (Pinocchio reads them into
-        ``model.damping`` and ``model.friction``). When every joint has a Coulomb level
-        > 0 this is :class:`~opfric.ViscousCoulombFriction` ``(fv=damping, fc=friction)``;
-        when some joints lack one, ``None`` (the per-joint values stay readable in
-        ``model.damping`` and ``model.friction``).
+        [N m s/rad] and the Coulomb level [N m] of a joint (:attr:`urdf_dynamics`). When
+        every joint has a Coulomb level > 0 this is :class:`~opfric.ViscousCoulombFriction`
+        ``(fv=damping, fc=friction)``; when some joints lack one, ``None`` (the per-joint
+        values stay readable in :attr:`urdf_dynamics`).
         """
         from .friction import ViscousCoulombFriction
 
-        fc = np.array(self.model.friction, dtype=float)
+        fv, fc = self.urdf_dynamics
         if fc.size == 0 or not np.all(fc > 0):
             return None
-        return ViscousCoulombFriction(np.array(self.model.damping, dtype=float), fc)
+        return ViscousCoulombFriction(fv, fc)
 
     def frame_id(self, frame: str) -> int:
         """Index of a frame; :class:`FrameNotFoundError` lists the frames if absent.

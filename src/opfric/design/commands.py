@@ -15,13 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tomllib
-from importlib import import_module
-from pathlib import Path
-from typing import Any
 
-from ..exceptions import ChoiceError, InvalidInputError, ShapeError
-from ..friction import DahlFriction, FrictionModel
+from ..exceptions import ChoiceError
+from ..friction import FrictionModel
 from ..robot import Robot
 from ..tasks import PoseTask, PositionTask, Task
 from .design import design_controller
@@ -46,63 +42,13 @@ def parse_task(robot: Robot, spec: str) -> Task:
     raise ChoiceError("--task", spec, TASK_FORMS)
 
 
-def _default_task(robot: Robot) -> Task:
-    """The data file's task of a bundled robot, else the documented default."""
-    spec: dict[str, Any] = dict(robot.info.get("robot", {}))
-    if spec.get("task") == "position":
-        return PositionTask(robot, axes=str(spec.get("axes", "xyz")))
-    if spec.get("task") == "pose":
-        return PoseTask(robot, orientation=str(spec.get("orientation", "rpy")))
-    from ..experiments.defaults import default_task
-
-    return default_task(robot)
-
-
-def _read_friction_file(path: str, robot: Robot) -> FrictionModel:
-    """A friction file (``[friction] model, joints, sigma0, fc, fv``) for ``robot``.
-
-    Stands in for ``opfric.load_friction`` until the identification lands; it reads the
-    same layout.
-    """
-    try:
-        load_friction = import_module("opfric.identify.friction_file").load_friction
-    except (ImportError, AttributeError):
-        pass
-    else:
-        model: FrictionModel = load_friction(path)
-        return model
-    try:
-        with Path(path).open("rb") as f:
-            table = tomllib.load(f).get("friction")
-    except FileNotFoundError:
-        raise InvalidInputError(f"--friction-file {path!r}: no such file") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"--friction-file {path!r}: not a TOML file ({exc})") from None
-    if not isinstance(table, dict):
-        raise InvalidInputError(f"--friction-file {path!r}: no [friction] table")
-    if table.get("model", "dahl") != "dahl":
-        raise ChoiceError(f"friction model in {path!r}", table.get("model"), ["dahl"])
-    joints = table.get("joints")
-    if joints is not None and list(joints) != robot.joint_names:
-        raise InvalidInputError(
-            f"--friction-file {path!r} is for the joints {joints}; robot {robot.name!r} has "
-            f"{robot.joint_names}"
-        )
-    missing = [key for key in ("sigma0", "fc", "fv") if key not in table]
-    if missing:
-        raise InvalidInputError(f"--friction-file {path!r}: [friction] has no {missing}")
-    friction = DahlFriction(sigma0=table["sigma0"], fc=table["fc"], fv=table["fv"])
-    if friction.n_joints != robot.nv:
-        raise ShapeError(f"friction in {path!r}", (friction.n_joints,), f"({robot.nv},)")
-    return friction
-
-
 def _default_friction(robot: Robot) -> tuple[FrictionModel, str]:
-    """The data file's friction of a bundled robot, else the documented default."""
-    data: dict[str, Any] = dict(robot.info.get("friction", {}))
-    if {"sigma0", "fc", "fv"} <= data.keys():
-        friction = DahlFriction(sigma0=data["sigma0"], fc=data["fc"], fv=data["fv"])
-        return friction, f"the friction of {robot.name!r}'s data file"
+    """The friction of ``robot``'s scenarios: its data file's, else the documented default."""
+    from ..experiments.scenario import friction_data
+
+    data = friction_data(robot)
+    if data is not None:
+        return data, f"the friction of {robot.name!r}'s data file"
     from ..experiments.defaults import default_friction
 
     return default_friction(robot), "the documented default friction of opfric.experiments"
@@ -115,23 +61,22 @@ _FLAGS = {
     "bandwidth": "--bandwidth",
     "damping": "--damping",
     "observer_rate": "--observer-rate",
-    "locked_joints": "--lock",
-    "tip": "--tip",
 }
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
-    from ..cli import _locks, check_output, flags
-    from ..robot import load_robot
+    from ..cli import check_output, flags, robot_from_args
+    from ..experiments.scenario import scenario_task
+    from ..identify.friction_file import load_friction
 
     if args.out:
         check_output(args.out, "--out", what="gains file")
     text = sys.stderr if args.json else sys.stdout
+    robot = robot_from_args(args)
     with flags(_FLAGS):
-        robot = load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
-        task = parse_task(robot, args.task) if args.task else _default_task(robot)
+        task = parse_task(robot, args.task) if args.task else scenario_task(robot)
         if args.friction_file:
-            friction = _read_friction_file(args.friction_file, robot)
+            friction = load_friction(args.friction_file, robot=robot)
         else:
             friction, source = _default_friction(robot)
             print(f"opfric: no --friction-file: designing with {source}", file=sys.stderr)
@@ -163,26 +108,20 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "the arm's inertia over sampled configurations, its effort limits, its friction and "
         "the sample period; print what decided each number, and save them (--out).",
     )
-    parser.add_argument(
-        "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
-    )
-    parser.add_argument("--tip", metavar="FRAME", help="end-effector frame")
-    parser.add_argument(
-        "--lock",
-        action="append",
-        metavar="JOINT[=VALUE]",
-        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
-    )
+    from ..cli import add_robot_options
+
+    add_robot_options(parser)
     parser.add_argument(
         "--task",
         metavar="KIND:OPTION",
-        help="position:AXES (e.g. position:xz), pose:rpy or pose:rotvec (default: the data "
-        "file's, else pose:rpy for 6 joints, position for 2 or 3)",
+        help="position:AXES (e.g. position:xz), pose:rpy or pose:rotvec (default: the task "
+        "of opfric simulate: the data file's, else pose:rpy for 6 joints, position for 2 "
+        "or 3)",
     )
     parser.add_argument(
         "--friction-file",
         metavar="F.toml",
-        help="the controller's friction ([friction] model, joints, sigma0, fc, fv; default: "
+        help="the controller's friction, a friction file (opfric identify --out; default: "
         "the data file's, else the documented default)",
     )
     parser.add_argument("--dt", type=float, default=1e-3, help="sample period [s] (1e-3)")

@@ -34,6 +34,7 @@ from .._toml import write_toml
 from .._validation import FloatArray, positive_per_joint, positive_scalar
 from ..exceptions import GainsFileError, InvalidInputError
 from ..robot import Robot
+from ..tasks import Task
 
 if TYPE_CHECKING:
     from .design import Design
@@ -66,18 +67,44 @@ class Gains:
     robot: str
     task: str
 
-    def check(self, robot: Robot) -> None:
-        """Check that these gains fit ``robot``: the same joints, in the same order.
+    def check(self, robot: Robot, *, task: Task | None = None) -> None:
+        """Check that these gains fit ``robot`` (the same arm: its name, or the same URDF
+        file, and the same joints in the same order) and, if given, ``task`` (the task
+        they were designed for, and one Kp and Kv entry per output component).
 
         Raises:
-            InvalidInputError: other joints; the message names both lists.
+            InvalidInputError: another arm, other joints or another task; the message
+                names both and how to get gains that fit.
         """
+        if self.robot and not _same_arm(self.robot, robot.name):
+            raise InvalidInputError(
+                f"the gains were designed for robot {self.robot!r}, not {robot.name!r}: "
+                f"design gains for it with opfric design --robot {robot.name}"
+            )
         if list(self.joints) != robot.joint_names:
             raise InvalidInputError(
                 f"the gains were designed for the joints {list(self.joints)} of "
                 f"{self.robot!r}; robot {robot.name!r} has {robot.joint_names}: design gains "
                 "for it with opfric design"
             )
+        if task is None:
+            return
+        if (self.task and self.task != repr(task)) or self.kp.shape[0] != task.dim:
+            designed = self.task or f"a task of {self.kp.shape[0]} components"
+            raise InvalidInputError(
+                f"the gains were designed for the task {designed}; this run's task is "
+                f"{task!r} ({task.dim} components): design gains for it with opfric design "
+                "--task"
+            )
+
+
+def _same_arm(designed: str, name: str) -> bool:
+    """Whether the arm named ``designed`` in a gains file is the arm ``name``: the same
+    name, or two spellings of one URDF file's path."""
+    if designed == name:
+        return True
+    a, b = Path(designed), Path(name)
+    return a.is_file() and b.is_file() and a.resolve() == b.resolve()
 
 
 def save_gains(design: Design, path: str | Path) -> Path:

@@ -3,7 +3,9 @@
 A bundled robot's data file (``robots/NAME/NAME.toml``) supplies its friction, gains,
 start and target. Any other arm gets the values below, all in this one place, and the
 command line says so with a warning line. They are assumptions of a plausible size,
-not identified values:
+not identified values. Its gains are not here: they come from the design of
+:func:`opfric.design.default_design` for its task and friction (see
+:func:`~opfric.experiments.scenario.build_scenario`).
 
 - friction: Dahl (2)-(3) with the Coulomb level ``fc_i`` the URDF's
   ``<dynamics friction=...>`` of joint ``i`` where it gives one (> 0), else
@@ -11,9 +13,7 @@ not identified values:
   the URDF gives none); the viscous coefficient ``fv_i`` the URDF's ``<dynamics
   damping=...>`` where it gives one (> 0), else ``VISCOUS_PER_COULOMB * fc_i``; and a
   presliding length ``fc / sigma0`` of :data:`PRESLIDING_LENGTH`;
-- gains: ``Kp = KP``, ``Kv = KV`` on every component, and the observer gain ``K0`` that
-  gives each joint the error decay :data:`OBSERVER_RATE` at the start
-  (:func:`~opfric.control.observer_gains_for_rate`);
+- sample period: :data:`DT` asked of the design (which may need a shorter one);
 - task: :class:`~opfric.PoseTask` (position + roll-pitch-yaw) for an arm of 6 or more
   joints (redundant beyond 6: the controllers then need a posture),
   :class:`~opfric.PositionTask` on ``"xyz"`` for 3 to 5, and for 2 DOF on the two world
@@ -37,7 +37,6 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import FloatArray
-from ..control.certificate import observer_gains_for_rate
 from ..exceptions import InvalidInputError, SingularityError
 from ..friction import DahlFriction, LuGreFriction
 from ..robot import Robot
@@ -51,12 +50,7 @@ COULOMB_FRACTION = 0.02
 COULOMB_WITHOUT_LIMIT = 1.0
 #: fv = VISCOUS_PER_COULOMB * fc [N m s/rad per N m]
 VISCOUS_PER_COULOMB = 0.2
-#: observer error decay rate used to choose K0 [1/s]
-OBSERVER_RATE = 60.0
-#: proportional gain [1/s^2] and derivative gain [1/s] on every output component
-KP = 60.0
-KV = 25.0
-#: sampling period [s]
+#: sampling period asked [s] (the design may need a shorter one)
 DT = 1e-3
 #: simulated time [s]
 DURATION = 5.0
@@ -86,16 +80,10 @@ def default_friction(robot: Robot) -> DahlFriction:
     """The default Dahl friction of ``robot`` (see the module docstring)."""
     limit = robot.effort_limit
     fc = np.where((limit > 0) & np.isfinite(limit), COULOMB_FRACTION * limit, COULOMB_WITHOUT_LIMIT)
-    urdf_fc = np.array(robot.model.friction, dtype=float)  # (nv,) [N m], 0 where not given
-    urdf_fv = np.array(robot.model.damping, dtype=float)  # (nv,) [N m s/rad]
+    urdf_fv, urdf_fc = robot.urdf_dynamics  # (nv,) each [N m s/rad], [N m]; 0: not given
     fc = np.where(urdf_fc > 0, urdf_fc, fc)
     fv = np.where(urdf_fv > 0, urdf_fv, VISCOUS_PER_COULOMB * fc)
     return DahlFriction(sigma0=fc / PRESLIDING_LENGTH, fc=fc, fv=fv)
-
-
-def default_observer_gains(robot: Robot, q: FloatArray, friction: DahlFriction) -> FloatArray:
-    """K0 giving every joint the decay :data:`OBSERVER_RATE` at ``q`` [s]."""
-    return observer_gains_for_rate(robot, q, friction.sigma0, rate=OBSERVER_RATE)
 
 
 def lugre_from_dahl(friction: DahlFriction) -> LuGreFriction:

@@ -2,9 +2,15 @@
 
 :func:`build_scenario` reads a robot's data file (``robot.info``, the bundled
 ``robots/NAME/NAME.toml``: ``[robot]``, ``[friction]``, ``[control]``, ``[sensor]``,
-``[experiment]``), fills what is missing from :mod:`opfric.experiments.defaults`, and
-applies the caller's overrides. The resulting :class:`Scenario` builds the four
-controllers of docs/theory.md, the two sensors, and runs the closed loop.
+``[experiment]``), fills what is missing (the task, friction, start and target from
+:mod:`opfric.experiments.defaults`; the gains Kp, Kv, K0 and the sample period from the
+design of :func:`opfric.design.default_design`), and applies the caller's overrides and
+gains file. The resulting :class:`Scenario` builds the four controllers of docs/theory.md,
+the two sensors, and runs the closed loop.
+
+The friction data of an arm (:func:`friction_data`), the plant built from it
+(:func:`plant_friction`) and the task of its runs (:func:`scenario_task`) have their one
+home here; ``opfric excite`` and ``opfric design`` read them too.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -27,13 +33,16 @@ from ..control.registry import (
     build_compensation,
     compensation_entry,
 )
-from ..exceptions import ChoiceError, InvalidInputError, ShapeError
+from ..exceptions import ChoiceError, InvalidInputError, ShapeError, WrongTypeError
 from ..friction import DahlFriction, FrictionModel, LuGreFriction, ViscousCoulombFriction
 from ..references import MinimumJerk
 from ..robot import Robot
 from ..sim import EncoderSensor, IdealSensor, Sensor, Trajectory, simulate
 from ..tasks import PoseTask, PositionTask, Task
 from . import defaults
+
+if TYPE_CHECKING:
+    from ..design import Design, Gains
 
 # The names below are views of the one table, opfric.control.registry, kept for callers.
 #: controller names of the paper's comparison: the plain law, (18), (17), and (7)-(9)
@@ -62,18 +71,21 @@ class Scenario:
         task: the output y = h(q).
         q0: the start configuration, at rest.
         target: the target output y_d.
-        friction: the friction data (sigma0, fc, fv): the controllers' knowledge, and the
-            plant's truth when ``plant_name == "dahl"``.
+        friction: the controllers' friction model (sigma0, fc, fv): the arm's friction
+            data unless told otherwise (``friction=`` of :func:`build_scenario`), and then
+            also the plant's truth when ``plant_name == "dahl"``.
         plant: the plant's friction model.
-        plant_name: one of :data:`PLANT_FRICTIONS`.
+        plant_name: one of :data:`PLANT_FRICTIONS`, or a label of a plant given as a model.
         kp: Kp [1/s^2], shape (dim, dim).
         kv: Kv [1/s], shape (dim, dim).
         k0: diagonal of the observer gain K0 [s], shape (nv,).
         dt: sampling period [s].
         duration: simulated time [s].
         counts_per_rev: encoder resolution [counts per revolution].
-        defaulted: which parts came from :mod:`~opfric.experiments.defaults` (empty when
-            the data file supplied everything).
+        defaulted: which parts came from :mod:`~opfric.experiments.defaults` or the
+            design, and why (empty when the data file, the caller or a gains file supplied
+            everything).
+        design: the design the defaulted gains came from (``None`` when none was made).
     """
 
     robot: Robot
@@ -90,6 +102,16 @@ class Scenario:
     duration: float
     counts_per_rev: float
     defaulted: tuple[str, ...] = ()
+    design: Design | None = None
+
+    def defaulted_line(self) -> str:
+        """What the commands print as their warning when :attr:`defaulted` is not empty:
+        the values that came from the documented defaults or the design, and why."""
+        return (
+            f"robot {self.robot.name!r} has no data for these, so they are defaulted (the "
+            "documented defaults of opfric.experiments.defaults; the gains and the period "
+            f"from opfric.design.default_design): {'; '.join(self.defaulted)}"
+        )
 
     def knowledge(self, model: type) -> FrictionModel:
         """The controllers' friction model of class ``model``: the friction data itself,
@@ -262,11 +284,110 @@ def _data_task(robot: Robot, spec: dict[str, Any]) -> Task | None:
     raise ChoiceError(f"task in the data file of {robot.name!r}", kind, ["pose", "position"])
 
 
+def scenario_task(robot: Robot, *, q: FloatArray | None = None) -> Task:
+    """The task of ``robot``'s runs: its data file's (``[robot] task``), else
+    :func:`~opfric.experiments.defaults.default_task` (for a 2-DOF arm, the plane of
+    motion at ``q``, default the neutral configuration).
+
+    Raises:
+        ChoiceError: a data file naming an unknown task.
+        InvalidInputError: no default task for this arm.
+    """
+    task = _data_task(robot, dict(robot.info.get("robot", {})))
+    return task if task is not None else defaults.default_task(robot, q=q)
+
+
+def friction_data(robot: Robot) -> DahlFriction | None:
+    """The Dahl friction of ``robot``'s data file (``[friction] sigma0, fc, fv``), or
+    ``None`` if it has none (then the scenarios use
+    :func:`~opfric.experiments.defaults.default_friction`).
+
+    Raises:
+        ShapeError: the data file's friction is not for the arm's joints.
+    """
+    data: dict[str, Any] = dict(robot.info.get("friction", {}))
+    if not {"sigma0", "fc", "fv"} <= data.keys():
+        return None
+    friction = DahlFriction(sigma0=data["sigma0"], fc=data["fc"], fv=data["fv"])
+    if friction.n_joints != robot.nv:
+        raise ShapeError(f"friction data of {robot.name!r}", (friction.n_joints,), f"({robot.nv},)")
+    return friction
+
+
+def robot_friction(robot: Robot) -> DahlFriction:
+    """``robot``'s friction data (:func:`friction_data`), else the documented defaults."""
+    data = friction_data(robot)
+    return data if data is not None else defaults.default_friction(robot)
+
+
+def default_plant(robot: Robot) -> str:
+    """The plant friction of ``robot``'s runs unless told: its data file's ``[friction]
+    model``, else ``"dahl"``."""
+    return str(dict(robot.info.get("friction", {})).get("model", "dahl"))
+
+
+def plant_friction(friction: DahlFriction, name: str) -> FrictionModel:
+    """The plant (the truth) ``name`` of :data:`PLANT_FRICTIONS` built from the Dahl data
+    ``friction``: the data itself (``"dahl"``), the LuGre model with its Stribeck bump of
+    :func:`~opfric.experiments.defaults.lugre_from_dahl` (``"lugre"``), or its sliding
+    curve (``"viscous-coulomb"``).
+
+    Raises:
+        ChoiceError: ``name`` is none of those.
+    """
+    if name == "dahl":
+        return friction
+    if name == "lugre":
+        return defaults.lugre_from_dahl(friction)
+    if name == "viscous-coulomb":
+        return ViscousCoulombFriction(friction.fv, friction.fc)
+    raise ChoiceError("plant friction", name, PLANT_FRICTIONS)
+
+
 def _gain(name: str, value: ArrayLike, size: int) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 1 and arr.shape[0] == 1:
         arr = arr.reshape(())
     return gain_matrix(name, arr, size)
+
+
+def _fmt(values: FloatArray) -> str:
+    return "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
+
+
+def _known_friction(robot: Robot, friction: DahlFriction | None) -> DahlFriction | None:
+    if friction is None:
+        return None
+    if not isinstance(friction, DahlFriction):
+        raise WrongTypeError(
+            "friction", friction, "DahlFriction (the compensations read sigma0, fc, fv)"
+        )
+    if friction.n_joints != robot.nv:
+        raise ShapeError("friction", (friction.n_joints,), f"({robot.nv},): one per joint")
+    return friction
+
+
+def _designed(
+    robot: Robot, task: Task, friction: DahlFriction, dt: float, missing: list[str]
+) -> tuple[Design, list[str]]:
+    """The design of the gains in ``missing`` (of ``"kp"``, ``"kv"``, ``"k0"``) at ``dt``,
+    and the notes that say what it set and why."""
+    from ..design import default_design
+
+    design = default_design(robot, task, friction, dt=dt)
+    why = design.decided_by
+    notes = []
+    if "kp" in missing or "kv" in missing:
+        notes.append(
+            f"Kp = {_fmt(design.kp)} 1/s^2, Kv = {_fmt(design.kv)} 1/s from the design "
+            f"(opfric.design.default_design): bandwidth {design.bandwidth:.4g} rad/s, decided "
+            f"by {why['bandwidth']}"
+        )
+    if "k0" in missing:
+        notes.append(f"K0 = {_fmt(design.k0)} s from the design: {why['k0']}")
+    if "dt" in why:
+        notes.append(f"dt = {design.dt:.3g} s from the design: {why['dt']}")
+    return design, notes
 
 
 def build_scenario(
@@ -276,6 +397,8 @@ def build_scenario(
     start: ArrayLike | None = None,
     q0: ArrayLike | None = None,
     plant: str | None = None,
+    friction: DahlFriction | None = None,
+    gains: Gains | None = None,
     kp: ArrayLike | None = None,
     kv: ArrayLike | None = None,
     k0: ArrayLike | None = None,
@@ -284,6 +407,13 @@ def build_scenario(
 ) -> Scenario:
     """The scenario of ``robot``: its data file's values, defaults, then these overrides.
 
+    Each gain (Kp, Kv, K0) and the sample period are taken from, in this order: the
+    argument, the gains file ``gains``, the data file; a gain found in none of them comes
+    from :func:`opfric.design.default_design` for the scenario's task and the controllers'
+    friction at the period asked (default 1 ms), and then the run takes the design's
+    period, which is shorter than asked when the arm needs it (``defaulted`` says so and
+    why).
+
     Args:
         robot: the arm; ``robot.info`` is its data file (empty for unbundled arms).
         target: target output y_d (default: the data file's, else
@@ -291,8 +421,14 @@ def build_scenario(
         start: start given as an output y(0), solved by inverse kinematics (on the data
             file's elbow branch if it names one).
         q0: start given as joint angles [rad], one per joint (not with ``start``).
-        plant: the plant's friction, one of :data:`PLANT_FRICTIONS` (default: the data
-            file's model, else Dahl).
+        plant: the plant's friction, one of :data:`PLANT_FRICTIONS`, built from the
+            arm's friction data (default: the data file's model, else Dahl).
+        friction: the controllers' friction model (their compensations' sigma0, fc, fv,
+            and the design's), e.g. an identified one (``opfric.load_friction``); default
+            the arm's friction data (:func:`friction_data`, else the documented
+            defaults), which stays the plant's.
+        gains: a gains file's gains (:func:`opfric.design.load_gains`), checked against
+            the arm and the scenario's task.
         kp: gain Kp [1/s^2]: a scalar, a diagonal or a matrix.
         kv: gain Kv [1/s]: a scalar, a diagonal or a matrix.
         k0: diagonal of the observer gain [s], a scalar or one per joint.
@@ -301,7 +437,9 @@ def build_scenario(
 
     Raises:
         InvalidInputError: both ``start`` and ``q0``; a bad shape or value (the message
-            names it); no default for this arm.
+            names it); no default for this arm; gains for another arm or task.
+        DesignError: no design for the arm's defaults (as :func:`~opfric.design.
+            default_design`).
         InverseKinematicsError: the start or target cannot be reached.
         SingularityError: the start or target is singular.
     """
@@ -309,15 +447,20 @@ def build_scenario(
         raise InvalidInputError("give the start either as an output (start) or as angles (q0)")
     info = robot.info
     exp: dict[str, Any] = dict(info.get("experiment", {}))
-    fdata: dict[str, Any] = dict(info.get("friction", {}))
     defaulted: list[str] = []
+    known = _known_friction(robot, friction)
 
     # task (its choice for 2-DOF arms may depend on the start given as angles)
     q_angles = None if q0 is None else robot.q_from_angles(as_vector("q0", q0, robot.nv))
-    task = _data_task(robot, dict(info.get("robot", {})))
-    if task is None:
-        task = defaults.default_task(robot, q=q_angles)
+    task = scenario_task(robot, q=q_angles)
+    if _data_task(robot, dict(info.get("robot", {}))) is None:
         defaulted.append(f"task {task!r}")
+    if gains is not None:
+        from ..design import Gains
+
+        if not isinstance(gains, Gains):
+            raise WrongTypeError("gains", gains, "Gains (opfric.design.load_gains)")
+        gains.check(robot, task=task)
 
     # start
     elbow = str(exp["elbow"]) if "elbow" in exp else None
@@ -349,48 +492,45 @@ def build_scenario(
         defaulted.append(f"target {np.round(y_d, 4).tolist()}")
     task.inverse_kinematics(y_d, q_start)  # unreachable or singular targets fail here
 
-    # friction: the controllers' knowledge, and the plant
-    if {"sigma0", "fc", "fv"} <= fdata.keys():
-        friction = DahlFriction(sigma0=fdata["sigma0"], fc=fdata["fc"], fv=fdata["fv"])
-        if friction.n_joints != robot.nv:
-            raise ShapeError(
-                f"friction data of {robot.name!r}", (friction.n_joints,), f"({robot.nv},)"
-            )
-    else:
-        friction = defaults.default_friction(robot)
+    # friction: the plant's data, and the controllers' knowledge
+    data = friction_data(robot)
+    if data is None:
+        data = defaults.default_friction(robot)
+        whose = "" if known is None else " (the plant's; the controllers' is the one given)"
         defaulted.append(
-            f"Dahl friction fc = {np.round(friction.fc, 3).tolist()} N m "
+            f"Dahl friction{whose} fc = {np.round(data.fc, 3).tolist()} N m "
             f"({defaults.COULOMB_FRACTION:.0%} of the effort limit), presliding "
             f"{defaults.PRESLIDING_LENGTH * 1e3:g} mrad, fv = {defaults.VISCOUS_PER_COULOMB:g} fc"
         )
-    plant_name = plant if plant is not None else str(fdata.get("model", "dahl"))
-    plant_model: FrictionModel
-    if plant_name == "dahl":
-        plant_model = friction
-    elif plant_name == "lugre":
-        plant_model = defaults.lugre_from_dahl(friction)
-    elif plant_name == "viscous-coulomb":
-        plant_model = ViscousCoulombFriction(friction.fv, friction.fc)
-    else:
-        raise ChoiceError("plant friction", plant_name, PLANT_FRICTIONS)
+    plant_name = plant if plant is not None else default_plant(robot)
+    plant_model = plant_friction(data, plant_name)
+    known = data if known is None else known
 
-    # gains, timing, sensor
-    n = task.dim
-    if kp is None and "kp" not in exp:
-        defaulted.append(f"Kp = {defaults.KP:g}")
-    if kv is None and "kv" not in exp:
-        defaulted.append(f"Kv = {defaults.KV:g}")
-    kp_m = _gain("kp", kp if kp is not None else exp.get("kp", defaults.KP), n)
-    kv_m = _gain("kv", kv if kv is not None else exp.get("kv", defaults.KV), n)
-    if k0 is not None:
-        k0_v = positive_per_joint("k0", np.asarray(k0, dtype=float).squeeze(), robot.nv)
-    elif "k0" in exp:
-        k0_v = positive_per_joint("k0", exp["k0"], robot.nv)
-    else:
-        k0_v = defaults.default_observer_gains(robot, q_start, friction)
-        defaulted.append(f"K0 for an observer rate of {defaults.OBSERVER_RATE:g}/s")
+    # gains and timing: the argument, the gains file, the data file, else the design
+    asked: dict[str, Any] = {"kp": kp, "kv": kv, "k0": k0, "dt": dt}
+    given = {key: value for key, value in asked.items() if value is not None}
+    if gains is not None:
+        file_values: dict[str, Any] = {
+            "kp": gains.kp, "kv": gains.kv, "k0": gains.k0, "dt": gains.dt
+        }  # fmt: skip
+        given = {**file_values, **given}
     control: dict[str, Any] = dict(info.get("control", {}))
-    dt_s = positive_scalar("dt", dt if dt is not None else control.get("dt", defaults.DT))
+    data_values: dict[str, Any] = {k: exp[k] for k in ("kp", "kv", "k0") if k in exp}
+    if "dt" in control:
+        data_values["dt"] = control["dt"]
+    given = {**data_values, **given}
+    dt_s = positive_scalar("dt", given.get("dt", defaults.DT))
+    missing = [key for key in ("kp", "kv", "k0") if key not in given]
+    design = None
+    if missing:
+        design, notes = _designed(robot, task, known, dt_s, missing)
+        given = {"kp": design.kp, "kv": design.kv, "k0": design.k0, **given}
+        dt_s = design.dt
+        defaulted += notes
+    n = task.dim
+    kp_m = _gain("kp", given["kp"], n)
+    kv_m = _gain("kv", given["kv"], n)
+    k0_v = positive_per_joint("k0", np.asarray(given["k0"], dtype=float).squeeze(), robot.nv)
     dur = positive_scalar(
         "duration", duration if duration is not None else exp.get("duration", defaults.DURATION)
     )
@@ -403,7 +543,7 @@ def build_scenario(
         task=task,
         q0=q_start,
         target=y_d,
-        friction=friction,
+        friction=known,
         plant=plant_model,
         plant_name=plant_name,
         kp=kp_m,
@@ -413,4 +553,5 @@ def build_scenario(
         duration=dur,
         counts_per_rev=counts,
         defaulted=tuple(defaulted),
+        design=design,
     )

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import __version__
-from .._validation import FloatArray, as_vector, positive_scalar
+from .._validation import FloatArray, positive_scalar
 from ..control.registry import compensation_label
 from ..exceptions import (
     ChoiceError,
@@ -58,7 +58,6 @@ from ..exceptions import (
 )
 from ..friction import DahlFriction, FrictionModel
 from ..robot import load_robot
-from . import defaults
 from .scenario import SENSORS, Scenario, build_scenario
 from .study_report import StudySummary, format_study, study_figure, summarise
 from .study_results import ResultsFile
@@ -116,7 +115,8 @@ def _frozen(name: str, value: ArrayLike) -> GainValue:
 
 @dataclass(frozen=True)
 class StudyGains:
-    """The controllers' gains of a study (``None``: the arm's data file, else the defaults).
+    """The controllers' gains of a study (``None``: the arm's data file, else the design of
+    :func:`~opfric.experiments.scenario.build_scenario`).
 
     Attributes:
         kp: Kp [1/s^2]: a scalar, a diagonal or a matrix.
@@ -222,9 +222,13 @@ class StudySpec:
             model: a Dahl model, or any model with ``sigma0``, ``fc`` and ``fv`` (or
                 ``sigma2``) parameters (an identified one, e.g. ``opfric.load_friction``).
             stderr: standard errors of the identification by parameter name (``sigma0``,
-                ``fc``, ``fv``; (nv,) each). When given, the spread of each factor is the
-                relative standard error ``stderr / value`` of that parameter and joint: the
-                log-normal factor has, to first order, the identification's spread.
+                ``fc``, ``fv``, or ``sigma2`` for ``fv``; (nv,) each), e.g. the
+                ``stderr`` of :func:`opfric.identify.friction_file.load_friction_file`.
+                When given, the spread of each factor is the relative standard error
+                ``stderr / value`` of that parameter and joint: the log-normal factor has,
+                to first order, the identification's spread. A ``nan`` entry (the fit gave
+                no standard error: a parameter it could not identify) keeps this spec's
+                spread for that parameter and joint.
 
         Raises:
             InvalidInputError: the model lacks a parameter, or a standard error is missing,
@@ -248,17 +252,21 @@ class StudySpec:
         )
         spread: float | Matrix = self.spread
         if stderr is not None:
+            shape = (len(FACTOR_KINDS), nominal.n_joints)
+            if np.ndim(self.spread) and np.shape(self.spread) != shape:
+                raise ShapeError("spread", np.shape(self.spread), f"a scalar or {shape}")
+            before = np.broadcast_to(np.asarray(self.spread, dtype=float), shape)
             rel = []
-            for kind, value in zip(FACTOR_KINDS, values, strict=True):
-                if kind not in stderr:
+            for k, (kind, value) in enumerate(zip(FACTOR_KINDS, values, strict=True)):
+                key = "sigma2" if kind == "fv" and kind not in stderr else kind
+                if key not in stderr:
                     raise InvalidInputError(
                         f"stderr has no {kind!r}; it needs {list(FACTOR_KINDS)}"
                     )
-                se = as_vector(f"stderr of {kind}", stderr[kind], value.size)
-                if np.any(se < 0):
-                    raise GainError(f"stderr of {kind}", se.tolist(), "non-negative")
+                se = _standard_errors(f"stderr of {kind}", stderr[key], value.size)
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    rel.append(np.where(value > 0, se / value, 0.0))
+                    relative = np.where(value > 0, se / value, 0.0)
+                rel.append(np.where(np.isnan(se), before[k], relative))
             spread = tuple(tuple(float(v) for v in row) for row in rel)
         return dataclasses.replace(self, friction=friction, spread=spread)
 
@@ -295,6 +303,19 @@ class StudySpec:
         """A short hash of :meth:`settings` (names the study's Dask tasks)."""
         text = json.dumps(self.settings(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _standard_errors(name: str, value: ArrayLike, size: int) -> FloatArray:
+    """``value`` as (size,) standard errors: numbers >= 0, or ``nan`` where none."""
+    try:
+        se = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(name, (), f"({size},) numbers") from None
+    if se.shape != (size,):
+        raise ShapeError(name, se.shape, f"({size},)")
+    if np.any(np.isinf(se)) or np.any(se[~np.isnan(se)] < 0):
+        raise GainError(name, se.tolist(), "non-negative (nan: none)")
+    return se
 
 
 # --- the draws and one simulation -----------------------------------------------------
@@ -334,17 +355,10 @@ def mismatched_plant(nominal: DahlFriction, scale: FloatArray) -> DahlFriction:
 def _build_scenario(spec: StudySpec) -> Scenario:
     robot = load_robot(spec.robot, tip=spec.tip, locked_joints=dict(spec.locks))
     g = spec.gains
-    scen = build_scenario(robot, kp=g.kp, kv=g.kv, k0=g.k0, dt=g.dt, duration=spec.duration)
-    if spec.friction is not None:
-        nominal = DahlFriction(*spec.friction)
-        if nominal.n_joints != robot.nv:
-            raise ShapeError(
-                "the controllers' friction model", (nominal.n_joints,), f"({robot.nv},)"
-            )
-        k0 = scen.k0
-        if g.k0 is None and "k0" not in dict(robot.info.get("experiment", {})):
-            k0 = defaults.default_observer_gains(robot, scen.q0, nominal)  # for this model
-        scen = dataclasses.replace(scen, friction=nominal, k0=k0)
+    nominal = None if spec.friction is None else DahlFriction(*spec.friction)
+    scen = build_scenario(
+        robot, friction=nominal, kp=g.kp, kv=g.kv, k0=g.k0, dt=g.dt, duration=spec.duration
+    )
     return dataclasses.replace(scen, plant=scen.friction, plant_name="dahl")
 
 

@@ -1,10 +1,16 @@
 """``opfric study``: the robustness study from the command line (see :mod:`.study`).
 
-    opfric study [--robot R] [--tip F] [--lock J[=V]] [--gains-file G]
+    opfric study [--robot R] [--tip F] [--lock J[=V]] [--friction-file F] [--gains-file G]
                  [--compensations none,viscous,...]
                  [--spread S] [--runs N] [--seed K] [--duration S] [--sensor ideal|encoder]
                  [--workers N | --scheduler tcp://HOST:PORT] [--out study.csv]
                  [--plot study.png] [--json]
+
+The controllers' nominal friction is the arm's data (else the documented default) or
+``--friction-file``; with a file that holds standard errors (``opfric identify --out``)
+and no ``--spread``, each factor's spread is the relative standard error of that
+parameter and joint (:meth:`~opfric.experiments.study.StudySpec.with_friction`; a
+parameter without one keeps the default spread).
 
 Rows stream to ``--out`` as runs finish; the same command again skips what is there, so
 an interrupted study (Ctrl-C: exit 130) or one whose machines were lost resumes. At the
@@ -23,7 +29,14 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .._files import check_output_path, write_text
-from ..cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _locks
+from ..cli import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    add_robot_options,
+    parse_locks,
+    robot_from_args,
+)
 from ..exceptions import ClusterError, InvalidInputError
 from ..viz.plots import save_figure
 from .study import DEFAULT_LAWS, StudyProgress, StudySpec, run_study, study_scenario
@@ -32,6 +45,8 @@ from .study_report import format_study, study_figure
 __all__ = ["ProgressBar", "register"]
 
 DEFAULT_OUT = "study.csv"
+#: the standard deviation of the log of each factor unless told (about +-30 %)
+DEFAULT_SPREAD = 0.3
 
 
 def _duration(seconds: float) -> str:
@@ -94,23 +109,33 @@ def _laws(text: str) -> tuple[str, ...]:
 
 
 def _spec(args: argparse.Namespace) -> StudySpec:
+    """The study of the flags; the arm and the files are read and checked here, before a
+    cluster starts (a bad robot, tip or lock names its flag)."""
+    robot = robot_from_args(args)
     spec = StudySpec(
         robot=args.robot,
         tip=args.tip,
-        locks=tuple(_locks(args.lock).items()),
+        locks=tuple(parse_locks(args.lock).items()),
         compensations=_laws(args.compensations),
-        spread=args.spread,
+        spread=DEFAULT_SPREAD if args.spread is None else args.spread,
         runs=args.runs,
         seed=args.seed,
         duration=args.duration,
         sensor=args.sensor,
     )
+    if args.friction_file is not None:
+        from ..identify.friction_file import load_friction_file
+
+        known = load_friction_file(args.friction_file, robot=robot)
+        stderr = known.stderr if args.spread is None else None
+        spec = spec.with_friction(known.model, stderr=stderr)
     if args.gains_file is not None:
         from ..design import load_gains
+        from .scenario import scenario_task
 
         gains = load_gains(args.gains_file)
+        gains.check(robot, task=scenario_task(robot))  # designed for this arm and task
         spec = spec.with_gains(kp=gains.kp, kv=gains.kv, k0=gains.k0, dt=gains.dt)
-        gains.check(study_scenario(spec).robot)  # designed for this arm's joints
     return spec
 
 
@@ -121,11 +146,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     spec = _spec(args)
     scenario = study_scenario(spec)  # a bad robot, tip or lock fails here, before a cluster
     if scenario.defaulted:
-        print(
-            f"opfric: warning: robot {spec.robot!r} has no data for these, so the documented "
-            f"defaults of opfric.experiments.defaults are used: {'; '.join(scenario.defaulted)}",
-            file=sys.stderr,
-        )
+        print(f"opfric: warning: {scenario.defaulted_line()}", file=sys.stderr)
     out = check_output_path(args.out, what="study results")
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     summary_path = out.with_name(f"{out.stem}_summary.txt")
@@ -199,18 +220,19 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     study.add_argument(
         "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
     )
-    study.add_argument("--robot", default="pelican", metavar="NAME_OR_URDF", help="the arm")
-    study.add_argument("--tip", metavar="FRAME", help="end-effector frame")
+    add_robot_options(study, default="pelican")
     study.add_argument(
-        "--lock",
-        action="append",
-        metavar="JOINT[=VALUE]",
-        help="remove a joint at the neutral position or VALUE; repeatable",
+        "--friction-file",
+        metavar="F.toml",
+        help="the controllers' nominal friction, a friction file (opfric identify --out); "
+        "its standard errors, when it has them, set the spread of each factor (unless "
+        "--spread is given); default: the arm's data, else the documented default",
     )
     study.add_argument(
         "--gains-file",
         metavar="GAINS.toml",
-        help="the controllers' Kp, Kv, K0 and dt (opfric design --out); default: the arm's data",
+        help="the controllers' Kp, Kv, K0 and dt (opfric design --out); default: the arm's "
+        "data, else the design",
     )
     study.add_argument(
         "--compensations",
@@ -219,7 +241,10 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         help=f"the laws to compare (default {','.join(DEFAULT_LAWS)})",
     )
     study.add_argument(
-        "--spread", type=float, default=0.3, help="std of the log of each factor (default 0.3)"
+        "--spread",
+        type=float,
+        help=f"std of the log of each factor (default {DEFAULT_SPREAD:g}, or from the "
+        "standard errors of --friction-file)",
     )
     study.add_argument("--runs", type=int, default=20, help="plants to draw (default 20)")
     study.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")

@@ -22,20 +22,18 @@ import numpy as np
 from .._files import atomic_path, check_output_path
 from ..exceptions import IdentificationError, SimulationError, SimulationInterruptedError
 
-__all__ = ["add_friction_file_options", "register", "with_friction_files"]
+__all__ = [
+    "add_friction_file_options",
+    "controller_friction_file",
+    "register",
+    "with_plant_friction_file",
+]
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
 
 def _err(message: str) -> None:
     print(f"opfric: {message}", file=sys.stderr, flush=True)
-
-
-def _robot(args: argparse.Namespace) -> Any:
-    from ..cli import _locks
-    from ..robot import load_robot
-
-    return load_robot(args.robot, tip=args.tip, locked_joints=_locks(args.lock))
 
 
 def _fmt(values: Any) -> str:
@@ -46,19 +44,20 @@ def _fmt(values: Any) -> str:
 
 
 def _cmd_excite(args: argparse.Namespace) -> int:
+    from ..cli import robot_from_args
+    from ..experiments.scenario import default_plant, plant_friction, robot_friction
     from .excitation import ExcitationDesign
-    from .experiment import plant_friction, record_excitation
+    from .experiment import record_excitation
     from .friction_file import load_friction
 
-    robot = _robot(args)
+    robot = robot_from_args(args)
     check_output_path(args.out, what="friction log")
     if args.reference_out:
         check_output_path(args.reference_out, what="reference")
     if args.friction_file:
         plant = load_friction(args.friction_file, robot=robot)
     else:
-        default = str(robot.info.get("friction", {}).get("model", "dahl"))
-        plant = plant_friction(robot, args.friction or default)
+        plant = plant_friction(robot_friction(robot), args.friction or default_plant(robot))
     options: dict[str, Any] = {}
     if args.speeds:
         options["speeds"] = tuple(args.speeds)
@@ -102,10 +101,11 @@ def _cmd_excite(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from ..cli import robot_from_args
     from .fit import identify_friction
     from .log import FrictionLog
 
-    robot = _robot(args)
+    robot = robot_from_args(args)
     for path, what in ((args.out, "friction file"), (args.plot, "figure")):
         if path:
             check_output_path(path, what=what)
@@ -153,59 +153,58 @@ def add_friction_file_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def with_friction_files(scenario: Any, robot: Any, args: argparse.Namespace) -> Any:
-    """``scenario`` with the controllers' friction and the plant's read from the files of
-    :func:`add_friction_file_options`, when given.
+def controller_friction_file(robot: Any, args: argparse.Namespace) -> Any:
+    """The controllers' friction of ``--friction-file`` (:func:`add_friction_file_options`),
+    or ``None`` when not given.
 
     Raises:
-        InvalidInputError: ``--plant-friction-file`` with ``--friction``, or a controller's
-            file that holds no Dahl model (the compensations read sigma0, fc, fv).
-        FrictionFileError: a defect of a file.
+        InvalidInputError: a file that holds no Dahl model (the compensations read
+            sigma0, fc, fv).
+        FrictionFileError: a defect of the file.
     """
-    import dataclasses
-
     from ..exceptions import InvalidInputError
     from ..friction import DahlFriction
     from .friction_file import load_friction
 
-    changes: dict[str, Any] = {}
-    if args.friction_file:
-        known = load_friction(args.friction_file, robot=robot)
-        if not isinstance(known, DahlFriction):
-            raise InvalidInputError(
-                f"--friction-file {args.friction_file!r} holds {type(known).__name__}; the "
-                "controller's compensations take a Dahl model (opfric identify --model dahl)"
-            )
-        changes["friction"] = known
-    if args.plant_friction_file:
-        if args.friction:
-            raise InvalidInputError(
-                "give the plant either by --friction or by --plant-friction-file"
-            )
-        plant = load_friction(args.plant_friction_file, robot=robot)
-        changes["plant"] = plant
-        changes["plant_name"] = f"{type(plant).__name__} of {args.plant_friction_file}"
-    return dataclasses.replace(scenario, **changes) if changes else scenario
+    if not args.friction_file:
+        return None
+    known = load_friction(args.friction_file, robot=robot)
+    if not isinstance(known, DahlFriction):
+        raise InvalidInputError(
+            f"--friction-file {args.friction_file!r} holds {type(known).__name__}; the "
+            "controller's compensations take a Dahl model (opfric identify --model dahl)"
+        )
+    return known
+
+
+def with_plant_friction_file(scenario: Any, robot: Any, args: argparse.Namespace) -> Any:
+    """``scenario`` with the plant's friction read from ``--plant-friction-file``
+    (:func:`add_friction_file_options`), when given.
+
+    Raises:
+        InvalidInputError: ``--plant-friction-file`` with ``--friction``.
+        FrictionFileError: a defect of the file.
+    """
+    import dataclasses
+
+    from ..exceptions import InvalidInputError
+    from .friction_file import load_friction
+
+    if not args.plant_friction_file:
+        return scenario
+    if args.friction:
+        raise InvalidInputError("give the plant either by --friction or by --plant-friction-file")
+    plant = load_friction(args.plant_friction_file, robot=robot)
+    label = f"{type(plant).__name__} of {args.plant_friction_file}"
+    return dataclasses.replace(scenario, plant=plant, plant_name=label)
 
 
 # --- the parsers ------------------------------------------------------------------------
 
 
-def _robot_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--robot", required=True, metavar="NAME_OR_URDF", help="'pelican', 'ur5', a.urdf"
-    )
-    parser.add_argument("--tip", metavar="FRAME", help="end-effector frame")
-    parser.add_argument(
-        "--lock",
-        action="append",
-        metavar="JOINT[=VALUE]",
-        help="remove a joint (a gripper, ...) at the neutral position or VALUE; repeatable",
-    )
-
-
 def register(subparsers: Any) -> None:
     """Add ``excite`` and ``identify`` to the ``opfric`` command line."""
+    from ..cli import add_robot_options
     from ..experiments.scenario import PLANT_FRICTIONS
     from .data import TORQUE_TIMINGS
     from .experiment import COUNTS_PER_REV, TORQUE_NOISE_FRACTION
@@ -220,7 +219,7 @@ def register(subparsers: Any) -> None:
         "like an encoder and noise on the torques, and the reference (t, q_<joint>, "
         "v_<joint>) to play on a real arm with your own controller.",
     )
-    _robot_options(exc)
+    add_robot_options(exc)
     plant = exc.add_mutually_exclusive_group()
     plant.add_argument(
         "--friction",
@@ -266,7 +265,7 @@ def register(subparsers: Any) -> None:
         "tau_<joint>, or an opfric .npz), fit the friction model of each joint with its "
         "standard errors, print the table and write the friction file.",
     )
-    _robot_options(ide)
+    add_robot_options(ide)
     ide.add_argument("--log", required=True, metavar="LOG.csv", help="the log (CSV or .npz)")
     ide.add_argument("--model", choices=list(FIT_MODELS), default="dahl", help="default: dahl")
     ide.add_argument("--out", metavar="FRICTION.toml", help="write the friction file")

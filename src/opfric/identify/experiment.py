@@ -3,8 +3,9 @@ would give it.
 
 The arm tracks the excitation (:mod:`opfric.identify.excitation`) with the joint-space
 law (:class:`~opfric.control.joint_space.JointSpaceController`) and the Dahl observer
-of a *guessed* friction model (the URDF's ``<dynamics>`` values where it gives them,
-else the documented defaults of :mod:`opfric.experiments.defaults`): the observer's
+of a *guessed* friction model (:func:`~opfric.experiments.defaults.default_friction`:
+the URDF's ``<dynamics>`` values where it gives them, else the documented defaults of
+:mod:`opfric.experiments`): the observer's
 integral action makes the arm follow the slow sweeps and small oscillations that
 friction would otherwise hold or shrink. The plant's friction (the truth) is a separate model.
 
@@ -27,15 +28,13 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_vector, positive_scalar
 from ..control import DahlObserver, observer_gains_for_rate
 from ..control.joint_space import JointReference, JointSpaceController
-from ..exceptions import ChoiceError, GainError, SimulationError
+from ..exceptions import GainError, SimulationError
 from ..experiments import defaults
-from ..experiments.scenario import PLANT_FRICTIONS
-from ..friction import DahlFriction, FrictionModel, ViscousCoulombFriction
+from ..friction import DahlFriction, FrictionModel
 from ..robot import Robot
 from ..sim import EncoderSensor, Trajectory, simulate
 from .excitation import ExcitationDesign, excitation_reference
 from .log import FrictionLog
-from .rigid_body import urdf_friction
 
 __all__ = [
     "COUNTS_PER_REV",
@@ -44,8 +43,6 @@ __all__ = [
     "TORQUE_NOISE_FRACTION",
     "VELOCITY_CUTOFF_HZ",
     "Recording",
-    "guessed_friction",
-    "plant_friction",
     "record_excitation",
 ]
 
@@ -82,39 +79,6 @@ class Recording:
     plant: FrictionModel
     guess: DahlFriction
     torque_noise: FloatArray
-
-
-def guessed_friction(robot: Robot) -> DahlFriction:
-    """The friction an experiment assumes before identification: the URDF's ``friction``
-    and ``damping`` where given (presliding :data:`~opfric.experiments.defaults.
-    PRESLIDING_LENGTH`), else :func:`~opfric.experiments.defaults.default_friction`."""
-    base = defaults.default_friction(robot)
-    fv_urdf, fc_urdf = urdf_friction(robot)
-    fc = np.where(fc_urdf > 0, fc_urdf, base.fc)
-    fv = np.where(fv_urdf > 0, fv_urdf, base.fv)
-    return DahlFriction(sigma0=fc / defaults.PRESLIDING_LENGTH, fc=fc, fv=fv)
-
-
-def plant_friction(robot: Robot, model: str = "dahl") -> FrictionModel:
-    """A plant for the experiment: the Dahl friction of the robot's data file (else the
-    documented defaults), as ``"dahl"``, ``"lugre"`` (its Stribeck bump:
-    :func:`~opfric.experiments.defaults.lugre_from_dahl`) or ``"viscous-coulomb"``.
-
-    Raises:
-        ChoiceError: ``model`` is none of those.
-    """
-    data = dict(robot.info.get("friction", {}))
-    if {"sigma0", "fc", "fv"} <= data.keys():
-        dahl = DahlFriction(sigma0=data["sigma0"], fc=data["fc"], fv=data["fv"])
-    else:
-        dahl = defaults.default_friction(robot)
-    if model == "dahl":
-        return dahl
-    if model == "lugre":
-        return defaults.lugre_from_dahl(dahl)
-    if model == "viscous-coulomb":
-        return ViscousCoulombFriction(dahl.fv, dahl.fc)
-    raise ChoiceError("plant friction", model, PLANT_FRICTIONS)
 
 
 def _torque_noise(robot: Robot, torque_noise: ArrayLike | None) -> FloatArray:
@@ -161,7 +125,9 @@ def record_excitation(
         torque_noise: torque noise (std) per joint [N m], a scalar or (n,); default
             :data:`TORQUE_NOISE_FRACTION` of the effort limits.
         seed: seed of the torque noise.
-        guess: the controller's friction model (default :func:`guessed_friction`).
+        guess: the controller's friction model (default
+            :func:`~opfric.experiments.defaults.default_friction`: the URDF's values where
+            it gives them).
 
     Raises:
         SimulationError: the run stopped early; ``error.trajectory`` has its samples and
@@ -171,7 +137,7 @@ def record_excitation(
     counts = positive_scalar("counts_per_rev", counts_per_rev)
     noise = _torque_noise(robot, torque_noise)
     reference = excitation_reference(robot, design, centre=centre, dt=dt)
-    guess = guess if guess is not None else guessed_friction(robot)
+    guess = guess if guess is not None else defaults.default_friction(robot)
     q0 = robot.q_from_angles(reference.angles[0])
     k0 = observer_gains_for_rate(robot, q0, guess.sigma0, rate=OBSERVER_RATE)
     controller = JointSpaceController(

@@ -30,7 +30,6 @@ from .fit_static import fit_viscous_coulomb
 from .joint_fit import JointEstimate, joint_data
 from .log import FrictionLog
 from .models import UNITS, fit_model
-from .rigid_body import urdf_friction
 
 __all__ = ["EXPLAINED", "FrictionFit", "identify_friction"]
 
@@ -233,7 +232,7 @@ def identify_friction(
             raise WrongTypeError("log", log, "FrictionLog or the path of a log")
         log = FrictionLog.load(log, robot=robot)
     data = prepare(robot, log, torque_timing=torque_timing, window=window)
-    fv_urdf, fc_urdf = urdf_friction(robot)
+    fv_urdf, fc_urdf = robot.urdf_dynamics
     urdf = {"fc": fc_urdf, "fv": fv_urdf, "sigma2": fv_urdf}  # the names of each model
     estimates: list[JointEstimate] = []
     notes: list[str] = []

@@ -10,7 +10,8 @@
     fc = [1.5, 0.5]                   # [N m]
     fv = [0.5, 0.1]                   # [N m s/rad]
 
-    [stderr]                          # written by `opfric identify`, not read
+    [stderr]                          # written by `opfric identify`; optional
+    sigma0 = [5.4, 1.5]               # the standard error of each estimate (nan: none)
     ...
 
 A compact hand-written layout is read too: one ``[friction]`` table holding ``model``,
@@ -18,19 +19,24 @@ A compact hand-written layout is read too: one ``[friction]`` table holding ``mo
 
 :func:`load_friction` returns the model (:class:`~opfric.DahlFriction`, ...); with
 ``robot=`` it puts the joints in the robot's order (the file may hold more: locked
-joints). Every defect is a :class:`~opfric.exceptions.FrictionFileError` naming it.
+joints). :func:`load_friction_file` returns the model with the standard errors of the
+``[stderr]`` table, when the file has one (``opfric study --friction-file`` draws its
+plants with them). Every defect is a :class:`~opfric.exceptions.FrictionFileError`
+naming it.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._toml import write_toml
+from .._validation import FloatArray
 from ..exceptions import FrictionFileError, OpfricError
 from ..friction import FrictionModel
 from ..robot import Robot
@@ -39,7 +45,14 @@ from .models import FIT_MODELS, UNITS, fit_model
 if TYPE_CHECKING:
     from .fit import FrictionFit
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "load_friction", "save_friction"]
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "FrictionFile",
+    "load_friction",
+    "load_friction_file",
+    "save_friction",
+]
 
 FORMAT = "opfric.friction"
 FORMAT_VERSION = 1
@@ -79,6 +92,23 @@ def save_friction(path: str | Path, fit: FrictionFit) -> Path:
     return write_toml(path, data, header=header, what="friction file")
 
 
+@dataclass(frozen=True)
+class FrictionFile:
+    """What a friction file holds.
+
+    Attributes:
+        model: the friction model (its joints in the robot's order when loaded with one).
+        joints: the joint names of ``model``'s entries, in order.
+        stderr: the standard error of each parameter of ``model`` [its unit], (n,) per
+            name, in the order of ``joints`` (``nan`` where the fit gave none); ``None``
+            when the file has no ``[stderr]`` table (a hand-written file).
+    """
+
+    model: FrictionModel
+    joints: tuple[str, ...]
+    stderr: dict[str, FloatArray] | None
+
+
 def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionModel:
     """The friction model of a friction file (module docstring).
 
@@ -90,6 +120,36 @@ def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionMo
         FrictionFileError: no such file, not TOML, not a friction file, an unknown model,
             a missing or malformed parameter, a value the model refuses, or (with
             ``robot``) a joint of the robot the file does not have.
+    """
+    return load_friction_file(path, robot=robot).model
+
+
+def _numbers(where: str, table: str, name: str, values: Any, n: int, *, finite: bool) -> FloatArray:
+    """``values``, a list of ``n`` numbers (finite ones if ``finite``), as an array."""
+    if (
+        not isinstance(values, list)
+        or len(values) != n
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    ):
+        raise FrictionFileError(
+            where, f"{table}.{name} must be {n} numbers (one per joint); got {values!r}"
+        )
+    if finite and not all(math.isfinite(float(v)) for v in values):
+        raise FrictionFileError(where, f"{table}.{name} = {values}: finite values only")
+    return np.array(values, dtype=float)
+
+
+def load_friction_file(path: str | Path, *, robot: Robot | None = None) -> FrictionFile:
+    """The model and the standard errors of a friction file (module docstring).
+
+    Args:
+        path: the file.
+        robot: if given, the parameters (and standard errors) are taken in
+            ``robot.joint_names`` order.
+
+    Raises:
+        FrictionFileError: as :func:`load_friction`; also a ``[stderr]`` table that lacks
+            a parameter of the model, or holds a value that is not a number >= 0 or nan.
     """
     p = Path(path)
     where = str(p)
@@ -134,7 +194,7 @@ def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionMo
     if not isinstance(table, dict):
         raise FrictionFileError(where, "no [parameters] table")
     spec = FIT_MODELS[model]
-    params: dict[str, np.ndarray] = {}
+    params: dict[str, FloatArray] = {}
     for name in spec.parameters:
         values = table.get(name)
         if values is None:
@@ -142,24 +202,15 @@ def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionMo
                 where, f"model {model!r} needs parameters {list(spec.parameters)}; "
                 f"{name!r} is missing from [parameters]"
             )  # fmt: skip
-        if (
-            not isinstance(values, list)
-            or len(values) != len(joints)
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
-        ):
-            raise FrictionFileError(
-                where, f"parameters.{name} must be {len(joints)} numbers (one per joint); "
-                f"got {values!r}"
-            )  # fmt: skip
-        if not all(math.isfinite(float(v)) for v in values):
-            raise FrictionFileError(where, f"parameters.{name} = {values}: finite values only")
-        params[name] = np.array(values, dtype=float)
+        params[name] = _numbers(where, "parameters", name, values, len(joints), finite=True)
     unknown = sorted(set(table) - set(spec.parameters))
     if unknown:
         raise FrictionFileError(
             where, f"[parameters] has {unknown}, which model {model!r} does not take "
             f"(it takes {list(spec.parameters)})"
         )  # fmt: skip
+    stderr = _stderr(where, doc.get("stderr"), spec.parameters, len(joints))
+    names = list(joints)
     if robot is not None:
         missing = [j for j in robot.joint_names if j not in joints]
         if missing:
@@ -169,7 +220,33 @@ def load_friction(path: str | Path, *, robot: Robot | None = None) -> FrictionMo
             )  # fmt: skip
         order = [joints.index(j) for j in robot.joint_names]
         params = {k: v[order] for k, v in params.items()}
+        stderr = None if stderr is None else {k: v[order] for k, v in stderr.items()}
+        names = list(robot.joint_names)
     try:
-        return spec.build(params)
+        friction = spec.build(params)
     except OpfricError as exc:
         raise FrictionFileError(where, str(exc)) from None
+    return FrictionFile(friction, tuple(names), stderr)
+
+
+def _stderr(
+    where: str, table: Any, parameters: tuple[str, ...], n: int
+) -> dict[str, FloatArray] | None:
+    """The ``[stderr]`` table of a friction file: one entry per parameter, each >= 0 or nan."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise FrictionFileError(where, f"stderr must be a table; got {table!r}")
+    stderr: dict[str, FloatArray] = {}
+    for name in parameters:
+        if name not in table:
+            raise FrictionFileError(
+                where, f"[stderr] has no {name!r}; it needs one per parameter {list(parameters)}"
+            )
+        values = _numbers(where, "stderr", name, table[name], n, finite=False)
+        if np.any(values < 0) or np.any(np.isinf(values)):
+            raise FrictionFileError(
+                where, f"stderr.{name} = {table[name]}: standard errors are >= 0 (nan: none)"
+            )
+        stderr[name] = values
+    return stderr

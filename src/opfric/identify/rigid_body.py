@@ -15,7 +15,7 @@ import pinocchio as pin
 from .._validation import FloatArray
 from ..robot import Robot
 
-__all__ = ["inverse_dynamics", "urdf_friction"]
+__all__ = ["inverse_dynamics"]
 
 
 def inverse_dynamics(
@@ -36,14 +36,3 @@ def inverse_dynamics(
         q = angles[k] if direct else robot.q_from_angles(angles[k])
         out[k] = rnea(model, data, q, rates[k], accelerations[k])
     return out
-
-
-def urdf_friction(robot: Robot) -> tuple[FloatArray, FloatArray]:
-    """The URDF's ``<dynamics damping="..." friction="...">`` per joint: ``(fv, fc)``.
-
-    ``fv`` [N m s/rad] is the damping, ``fc`` [N m] the friction; 0 where the URDF gives
-    none (Pinocchio's default).
-    """
-    fv = np.array(robot.model.damping, dtype=float)
-    fc = np.array(robot.model.friction, dtype=float)
-    return fv, fc
