@@ -109,8 +109,8 @@ def pelican_arm() -> Scenario:
 
 
 def ur5_arm() -> Scenario:
-    """ur5 with a position + roll-pitch-yaw task and the documented default friction and
-    gains of :mod:`opfric.experiments.defaults` (it has no data file)."""
+    """ur5 with a position + roll-pitch-yaw task, the documented default friction of
+    :mod:`opfric.experiments.defaults` and the gains of its design (it has no data file)."""
     return build_scenario(load_robot("ur5"))
 
 
