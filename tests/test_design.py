@@ -29,6 +29,7 @@ from opfric.exceptions import (
     ShapeError,
     WrongTypeError,
 )
+from opfric.experiments.defaults import default_friction
 
 from .design_setup import ARM3_URDF, arm
 
@@ -112,6 +113,53 @@ def test_effort_rule_is_tight_at_the_deciding_configuration(ur5_case):
     viscous = friction.fv[i] * design.bandwidth * design.move * np.linalg.norm(j_inv[i])
     total = inertial + viscous + abs(robot.gravity(q)[i]) + friction.fc[i]
     assert total == pytest.approx(rules.EFFORT_MARGIN * robot.effort_limit[i], rel=1e-9)
+
+
+def test_effort_rule_on_a_redundant_arm_uses_the_laws_inverse():
+    """A Panda with its fingers locked (6 outputs, 7 joints): the redundant law's task
+    torque is M J^# a, J^# = M^-1 J' (J M^-1 J')^-1. Where the law does not damp its
+    inverse, the step the rule sizes, in each joint's worst direction, asks the torque the
+    rule predicts (from the controller itself, with a posture resting where the arm is, so
+    that it adds nothing); where it damps (near a singularity) it asks less."""
+    from opfric.control.redundancy import DAMPING_THRESHOLD, weighted_singular_values
+
+    robot = opfric.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    task = opfric.PoseTask(robot, orientation="rpy")
+    friction = default_friction(robot)
+    design = design_controller(task, friction, dt=5e-4)
+    ws = design.workspace
+    effort = rules.EffortModel(ws, rules.friction_levels(friction))
+    weights = rules.output_weights(task, ws.reach)
+    w2 = design.bandwidth**2
+    checked = {"undamped": 0, "damped": 0}
+    for k in range(0, ws.size, 8):
+        q = ws.configurations[k]
+        jac, mass = task.jacobian(q), robot.mass_matrix(q)
+        x = np.linalg.solve(mass, jac.T)
+        j_sharp = x @ np.linalg.inv(jac @ x)
+        sigma = weighted_singular_values(jac, mass)
+        damped = sigma[-1] < DAMPING_THRESHOLD * sigma[0]
+        i = int(np.argmax(effort.inertial[k] / robot.effort_limit))
+        row = (mass @ j_sharp @ np.diag(1 / weights))[i]
+        error = design.move * (row / np.linalg.norm(row)) / weights  # |W e| = move
+        posture = opfric.Posture(q, kp=10.0, kv=6.0)
+        ctrl = design.controller("dahl", backend="numpy", check_margins=False, posture=posture)
+        try:  # the controller checks that its target is reachable
+            ctrl.set_target(task.output(q) + error, q_guess=q)
+        except InverseKinematicsError:
+            continue
+        ctrl.reset(q)
+        inertial = abs(ctrl.step(q, np.zeros(robot.nv))[i] - robot.gravity(q)[i])
+        predicted = w2 * design.move * effort.inertial[k, i]
+        if damped:
+            assert inertial < predicted
+        else:
+            assert inertial == pytest.approx(predicted, rel=1e-9)
+        assert predicted <= effort.budget[k, i] + 1e-9  # inside the margin
+        checked["damped" if damped else "undamped"] += 1
+    assert checked["undamped"] >= 10
+    with pytest.raises(opfric.exceptions.RedundantRobotError, match="posture"):
+        design.controller("dahl")  # a redundant arm's law needs one
 
 
 def test_effort_rule_holds_in_every_direction_at_every_sampled_configuration(ur5_case, rng):

@@ -28,6 +28,7 @@ from ..control import (
     certificate,
     discrete_margins,
 )
+from ..control.redundancy import Posture, default_posture
 from ..control.registry import build_compensation
 from ..exceptions import DesignError, SamplePeriodError, ShapeError, WrongTypeError
 from ..friction import FrictionModel
@@ -120,11 +121,17 @@ class Design:
         return self.task.robot
 
     def controller(
-        self, compensation: str = "dahl", *, backend: str = "auto", check_margins: bool = True
+        self,
+        compensation: str = "dahl",
+        *,
+        backend: str = "auto",
+        check_margins: bool = True,
+        posture: Posture | None = None,
     ) -> ResolvedAccelerationController:
         """The resolved-acceleration controller (7) with these gains and the compensation
         ``compensation`` of :mod:`opfric.control.registry` built from the design's friction
-        (observers with ``k0``). Set its target before running it.
+        (observers with ``k0``), and ``posture`` (a redundant arm needs one). Set its
+        target before running it.
 
         Raises:
             ChoiceError: ``compensation`` is not a registry name.
@@ -138,6 +145,7 @@ class Design:
             dt=self.dt,
             backend=backend,
             check_margins=check_margins,
+            posture=posture,
         )
 
     def save(self, path: str | Path) -> Path:
@@ -258,6 +266,14 @@ def _sampled_checks(
     return margins, certs[weakest], weakest, holds, c2
 
 
+def _checking_posture(task: Task, ws: Workspace) -> Posture | None:
+    """A redundant arm's law needs a posture to be built; the margins and the certificate
+    the design reads do not depend on it (the default posture at the first sample)."""
+    if task.dim == task.robot.nv:
+        return None
+    return default_posture(task.robot, ws.configurations[0])
+
+
 def design_controller(
     task: Task,
     friction: FrictionModel,
@@ -366,6 +382,7 @@ def design_controller(
         dt=dt,
         backend="numpy",
         check_margins=False,
+        posture=_checking_posture(task, ws),
     )
     margins, cert, weakest, holds, c2 = _sampled_checks(checker, ws)
     decided_by = {

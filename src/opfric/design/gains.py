@@ -152,10 +152,25 @@ def output_weights(task: Task, reach: float) -> FloatArray:
     return weights
 
 
+def _task_inverse(workspace: Workspace, right: FloatArray) -> FloatArray:
+    """``J^-1 right`` at every sampled configuration, shape (k, n, dim); on a redundant arm
+    (``dim < n``) ``J^# right`` with the law's dynamically consistent inverse
+    ``J^# = M^-1 J' (J M^-1 J')^-1`` (undamped: the sampled configurations are regular),
+    which is ``J^-1`` when ``J`` is square. The joint torque of a task acceleration ``a``
+    is then ``M J^# a = J' (J M^-1 J')^-1 a``; the posture's torque acts in the null space
+    and is not part of it."""
+    jac, mass = workspace.jacobians, workspace.mass_matrices  # (k, dim, n), (k, n, n)
+    if jac.shape[1] == jac.shape[2]:
+        return np.asarray(np.linalg.solve(jac, right), dtype=float)
+    x = np.linalg.solve(mass, jac.transpose(0, 2, 1))  # (k, n, dim): M^-1 J'
+    return np.asarray(x @ np.linalg.solve(jac @ x, right), dtype=float)
+
+
 class EffortModel:
     """The effort rule of the module docstring, per unit move, at every sampled configuration.
 
     With ``A = |(M J^-1 W^-1)_i|`` [N m per m/s^2], ``B = fv_i |(J^-1 W^-1)_i|``
+    (``J^#`` in place of ``J^-1`` on a redundant arm: :func:`_task_inverse`)
     [N m per m/s] and the budget ``EFFORT_MARGIN limit_i - |g_i| - fs_i`` [N m], a move
     ``d`` at bandwidth ``w`` fits where ``w^2 d A + w d B <= budget``.
 
@@ -180,7 +195,7 @@ class EffortModel:
         self.limited = (limit > 0) & np.isfinite(limit)  # (n,)
         self.limit = np.where(self.limited, limit, np.inf)  # (n,) [N m]
         w_inv = np.diag(1.0 / output_weights(workspace.task, workspace.reach))
-        j_inv = np.linalg.solve(workspace.jacobians, w_inv)  # (k, n, dim): J^-1 W^-1
+        j_inv = _task_inverse(workspace, w_inv)  # (k, n, dim): J^-1 W^-1 (J^# W^-1)
         self.inertial = np.linalg.norm(workspace.mass_matrices @ j_inv, axis=2)  # (k, n)
         self.viscous = levels.viscous * np.linalg.norm(j_inv, axis=2)  # (k, n)
         self.budget = margin * self.limit - np.abs(workspace.gravity) - levels.static  # (k, n)
