@@ -118,7 +118,7 @@ def _panda_move(panda):
 
 
 def _panda_law(law, task, q0, friction):
-    k0 = observer_gains_for_rate(task.robot, q0, friction.sigma0, rate=60.0)  # [1/s]
+    k0 = observer_gains_for_rate(task.robot, q0, friction.sigma0, rate=60.0)  # a decay of 60/s
     # the posture 0.2 and 0.4 rad away on joints 1 and 3: pulled in through the null space
     # (poles -5 and -8 per second); the transpose-Jacobian law's joint damping Kv also
     # damps the self-motion (docs/theory.md, "The transpose-Jacobian law with a posture"),
@@ -211,7 +211,7 @@ def test_ur10_position_task_regulates_and_tracks_with_a_posture():
     task = opfric.PositionTask(ur10, axes="xyz")  # 3 of 6 joints free
     q0 = ur10.q_from_angles([0.3, -1.3, 1.5, -1.2, -1.4, 0.2])
     friction = default_friction(ur10)
-    k0 = observer_gains_for_rate(ur10, q0, friction.sigma0, rate=60.0)  # [1/s]
+    k0 = observer_gains_for_rate(ur10, q0, friction.sigma0, rate=60.0)  # a decay of 60/s
     y0 = task.output(q0)
     goal = y0 + np.array([0.1, 0.05, -0.08])  # [m]
     runs = {}
