@@ -69,3 +69,23 @@ def test_a_start_that_cannot_be_found_names_the_joints_that_do_not_move_the_tip(
     robot = opfric.load_robot("so100")  # its tip, the gripper body, rides before the jaw
     with pytest.raises(InvalidInputError, match=r"does not move with joint\(s\) \['gripper'\]"):
         defaults.default_start(robot, defaults.default_task(robot))
+
+
+def test_the_redundant_panda_starts_at_its_ready_pose_and_converges() -> None:
+    """A seeded random start drove panda_joint5 into its limit and held the arm 8 mm off;
+    from the ready pose the design's defaults converge with no limit reached."""
+    import warnings
+
+    from opfric.experiments import build_scenario
+
+    robot = opfric.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    scen = build_scenario(robot)  # 5 s
+    np.testing.assert_allclose(
+        robot.angles_from_q(scen.q0), defaults.KNOWN_STARTS[("panda", 7)], atol=1e-12
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", opfric.exceptions.OpfricWarning)
+        traj = scen.run("dahl")
+    m = traj.metrics()
+    assert m.final_error < 1e-5
+    assert np.isnan(m.joint_limit_time)  # no joint reached a limit

@@ -197,6 +197,17 @@ def test_a_held_run_is_explained_from_its_numbers(short_runs, paper):
     moved = diagnose(on_target, paper, compensation="viscous")
     assert moved.verdict == "converged"
     assert "held" not in moved.explanation
+    assert "by presliding friction:" in d.explanation
+    # bristles that cannot balance Kp ytilde: the hold is not blamed on friction alone
+    z = viscous.trajectory.z.copy()
+    z[-1] *= 0.5
+    unbalanced = diagnose(
+        dataclasses.replace(viscous.trajectory, z=z), paper, compensation="viscous"
+    )
+    assert unbalanced.verdict == "held"
+    assert unbalanced.hold_residual == pytest.approx(0.5, rel=0.01)
+    assert "not by presliding friction alone" in unbalanced.explanation
+    assert "by presliding friction:" not in unbalanced.explanation
 
 
 def test_the_dahl_run_converges_and_says_why(short_runs):

@@ -18,11 +18,11 @@ not identified values. Its gains are not here: they come from the design of
   joints (redundant beyond 6: the controllers then need a posture),
   :class:`~opfric.PositionTask` on ``"xyz"`` for 3 to 5, and for 2 DOF on the two world
   axes of the plane of motion (the revolute joints' axes point along the third one);
-- start: the angles of :data:`KNOWN_POSES` for arms listed there (the UR family), else
-  the neutral configuration if it is not singular, else the first of
-  :data:`START_TRIES` seeded random configurations (seed :data:`START_SEED`, joint
-  limits shrunk by :data:`START_MARGIN`) whose Jacobian has a condition number below
-  :data:`START_MAX_CONDITION`;
+- start: the angles of :data:`KNOWN_POSES` for arms listed there (the UR family), or of
+  :data:`KNOWN_STARTS` (the Panda's ready pose), else the neutral configuration if it is
+  not singular, else the first of :data:`START_TRIES` seeded random configurations (seed
+  :data:`START_SEED`, joint limits shrunk by :data:`START_MARGIN`) whose Jacobian has a
+  condition number below :data:`START_MAX_CONDITION`;
 - target: the output at the goal angles of :data:`KNOWN_POSES`, else the output after
   moving the joints from the start by the first of :data:`TARGET_OFFSETS` (every joint by
   :data:`TARGET_OFFSET`, then the other signs) whose goal is not singular.
@@ -66,6 +66,13 @@ LUGRE_STRIBECK_VELOCITY = 0.01
 KNOWN_POSES: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
     name: ((0.2, -1.2, 1.4, -1.3, -1.4, 0.3), (0.5, -1.0, 1.1, -1.5, -1.2, 0.6))
     for name in ("ur3", "ur3_limited", "ur5", "ur5_limited", "ur10", "ur10_limited")
+}
+#: start angles [rad] of arms whose neutral configuration is singular or whose random
+#: starts run into a joint limit, by name and number of joints: the Panda's "ready" pose
+#: (fingers, when not locked, half open at 0.02 m)
+KNOWN_STARTS: dict[tuple[str, int], tuple[float, ...]] = {
+    ("panda", 7): (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4),
+    ("panda", 9): (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4, 0.02, 0.02),
 }
 START_MAX_CONDITION = 100.0
 START_SEED = 0
@@ -177,6 +184,9 @@ def default_start(robot: Robot, task: Task) -> FloatArray:
     known = KNOWN_POSES.get(robot.name)
     if known is not None and robot.nv == len(known[0]):
         return robot.q_from_angles(known[0])
+    start = KNOWN_STARTS.get((robot.name, robot.nv))
+    if start is not None and _is_regular(task, robot.q_from_angles(start), START_MAX_CONDITION):
+        return robot.q_from_angles(start)
     neutral = robot.neutral()
     if _is_regular(task, neutral, START_MAX_CONDITION):
         return neutral

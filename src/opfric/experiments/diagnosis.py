@@ -88,6 +88,11 @@ def measured_velocity(sensor: Sensor, robot: Robot, traj: Trajectory) -> FloatAr
     return out
 
 
+#: largest relative residual of Kp ytilde = J M^-1 Sigma0 z for which a hold is blamed on
+#: presliding friction alone
+HOLD_TOLERANCE = 0.05
+
+
 def slowest_pole(kp: FloatArray, kv: FloatArray) -> float:
     """|Re| of the slowest eigenvalue of ``[[0, I], [-Kp, -Kv]]`` [1/s]."""
     n = kp.shape[0]
@@ -200,10 +205,16 @@ def diagnose(
             f"held {size(error)} off the target, at rest (|qd| <= "
             f"{np.abs(traj.v[-1]).max():.1e} rad/s at the end)"
         )
-        if bristle is not None and residual is not None:
+        if bristle is not None and residual is not None and residual <= HOLD_TOLERANCE:
             parts.append(
                 f"by presliding friction: bristles at |z| = {_vec(bristle, '.2f')} x fc/sigma0 "
                 f"and Kp ytilde = J M^-1 Sigma0 z to {100 * residual:.2g} %"
+            )
+        elif bristle is not None and residual is not None:
+            parts.append(
+                f"not by presliding friction alone: Kp ytilde and J M^-1 Sigma0 z differ by "
+                f"{100 * residual:.2g} % (a joint at its limit, or the damped inverse of a "
+                "redundant arm near a singularity, takes the rest)"
             )
         parts.append(
             law.at_rest
