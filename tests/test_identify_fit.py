@@ -106,6 +106,30 @@ def test_the_fitted_model_regulates_like_the_truth():
     assert final["urdf"] > 1e-2  # held by presliding
 
 
+def test_identified_then_designed_the_pelican_ends_within_2e_5_m_in_5_s():
+    """The user's path: the fitted model, gains designed for it (``default_design`` picks
+    the period the friction tolerance needs), the paper's move on the true plant: within
+    2e-5 m after 5 s with the Dahl observer, where (17) with the same fitted values and
+    gains stays behind and the plain law (what the URDF knows: no friction) is held."""
+    from opfric.design import default_design
+
+    arm = robot("pelican")
+    rec = pelican_recording()
+    fitted = identify_friction(arm, rec.log).friction
+    task = opfric.PositionTask(arm, axes="xz")
+    design = default_design(arm, task, fitted, dt=1e-3)
+    q0 = task.inverse_kinematics(EXP["start"], [0.5, 1.5])
+    final = {}
+    for law in ("dahl", "coulomb", "none"):
+        ctrl = design.controller(law)
+        ctrl.set_target(EXP["target"], q_guess=q0)
+        traj = opfric.simulate(arm, ctrl, friction=rec.plant, q0=q0, duration=5.0)
+        final[law] = traj.metrics().final_error
+    assert final["dahl"] < 2e-5, final
+    assert final["coulomb"] > 3 * final["dahl"], final
+    assert final["none"] > 1e-3, final  # held by presliding friction, millimetres off
+
+
 def test_ur5_regulation_with_the_fitted_model():
     arm = robot("ur5")
     fitted = identify_friction(arm, ur5_recording().log).friction
