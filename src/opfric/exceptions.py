@@ -165,6 +165,20 @@ class FrameNotFoundError(OpfricError, LookupError):
         super().__init__(f"frame {_show(frame)} not in the model; frames: {_choices(self.frames)}")
 
 
+class FixedFrameError(InvalidInputError):
+    """A frame that no joint moves (fixed to the base) was given as the frame to control."""
+
+    def __init__(self, name: str, frame: str, robot: str, default: str) -> None:
+        self.name = name
+        self.frame = frame
+        self.robot = robot
+        super().__init__(
+            f"{name} {_show(frame)} of robot {_show(robot)} does not move with any joint (it "
+            "is fixed to the base), so no controller can move it: give a frame on the arm, "
+            f"e.g. {default!r} (the default tip)"
+        )
+
+
 class JointNotFoundError(OpfricError, LookupError):
     """A joint name is not in the model."""
 

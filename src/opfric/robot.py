@@ -27,6 +27,7 @@ from ._chains import default_tip, is_serial_arm
 from ._urdf import MAX_JOINTS, check_model, check_urdf
 from ._validation import FloatArray, as_vector, integer, positive_scalar, real_array
 from .exceptions import (
+    FixedFrameError,
     FrameNotFoundError,
     InvalidInputError,
     JointNotFoundError,
@@ -342,10 +343,12 @@ class Robot:
         self.info: dict[str, Any] = dict(data or {})
         self.locked_joints: dict[str, float | None] = dict(locked_joints or {})
         self.tip: str = tip if tip is not None else default_tip(model)
-        self.tip_id = self.frame_id(self.tip)
+        self.tip_id = self.check_moving_frame(self.tip, "tip")
         self._continuous = [
             model.joints[i].idx_q for i in range(1, model.njoints) if model.joints[i].nq == 2
         ]
+        # Pinocchio (eigenpy) returns a one-column Jacobian as a vector: kept as (6, nv)
+        self._jacobian_shape = (6, model.nv)
 
     @classmethod
     def from_urdf(
@@ -469,6 +472,19 @@ class Robot:
         bodies = [i for i in found if self.model.frames[i].type == pin.FrameType.BODY]
         return (bodies or found)[0]
 
+    def check_moving_frame(self, frame: str, name: str = "frame") -> int:
+        """The index of ``frame``, a frame that a joint moves (the frame to control).
+
+        Raises:
+            FrameNotFoundError: no such frame.
+            FixedFrameError: the frame is fixed to the base (``"universe"``, a base link):
+                no joint moves it.
+        """
+        fid = self.frame_id(frame)
+        if int(self.model.frames[fid].parentJoint) == 0:
+            raise FixedFrameError(name, frame, self.name, default_tip(self.model))
+        return fid
+
     def neutral(self) -> FloatArray:
         """Pinocchio's neutral configuration (all joint angles zero)."""
         return np.array(pin.neutral(self.model), dtype=float)
@@ -574,14 +590,11 @@ class Robot:
         _crba(model, data, q)
         _nonlinear_effects(model, data, q, v)
         placement = _update_frame_placement(model, data, fid)
-        return (
-            placement.translation,
-            placement.rotation,
-            _frame_jacobian(model, data, fid, _LWA),
-            _frame_jacobian_time_variation(model, data, fid, _LWA),
-            data.M,
-            data.nle,
-        )
+        J = _frame_jacobian(model, data, fid, _LWA)
+        dJ = _frame_jacobian_time_variation(model, data, fid, _LWA)
+        if J.ndim == 1:  # one joint (a view, no copy)
+            J, dJ = J.reshape(self._jacobian_shape), dJ.reshape(self._jacobian_shape)
+        return (placement.translation, placement.rotation, J, dJ, data.M, data.nle)
 
     def frame_terms(
         self, q: FloatArray, v: FloatArray | None = None, frame_id: int | None = None
@@ -597,10 +610,11 @@ class Robot:
         jdot = None
         if v is not None:
             jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+            jdot = jdot.reshape(self._jacobian_shape)  # one joint: a vector from Pinocchio
         return FrameTerms(
             position=placement.translation.copy(),
             rotation=placement.rotation.copy(),
-            jacobian=pin.getFrameJacobian(model, data, fid, _LWA),
+            jacobian=pin.getFrameJacobian(model, data, fid, _LWA).reshape(self._jacobian_shape),
             jacobian_dot=jdot,
             velocity=v,
         )

@@ -69,7 +69,7 @@ class Task(ABC):
             raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
         self.robot = robot
         self.frame = frame if frame is not None else robot.tip
-        self.frame_id = robot.frame_id(self.frame)
+        self.frame_id = robot.check_moving_frame(self.frame)
         self.max_condition = positive_scalar("max_condition", max_condition)
         if self.max_condition < 1:
             raise GainError("max_condition", max_condition, "a number >= 1 (as every cond(J))")

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
-from ..exceptions import InvalidInputError
+from ..exceptions import InvalidInputError, WrongTypeError
 from ..robot import FrameTerms, Robot
 from .base import Task, TaskState
 
@@ -29,6 +29,8 @@ class JointTask(Task):
     """
 
     def __init__(self, robot: Robot) -> None:
+        if not isinstance(robot, Robot):
+            raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
         model = robot.model
         self.angular = tuple(
             model.joints[i].idx_v for i in range(1, model.njoints) if model.joints[i].nq == 2
@@ -77,8 +79,10 @@ class JointTask(Task):
         """The configuration of the joint angles ``y``: ``robot.q_from_angles(y)``.
 
         ``q_guess``, ``tol`` and ``max_iterations`` are accepted for the common interface
-        and not needed: the map is explicit.
+        and not needed: the map is explicit (a ``q_guess`` given is still checked).
         """
+        if q_guess is not None:
+            self.robot.check_q(q_guess, "q_guess")
         return self.robot.q_from_angles(self.check_output(y))
 
     def __repr__(self) -> str:
