@@ -406,7 +406,7 @@ def test_binding_is_checked(ur5, pelican):
     rpy_task = opfric.PoseTask(ur5, orientation="rpy")
     with pytest.raises(ReferencePathError, match=r"pitch 2\.0+ rad, outside.*\[3\.14159"):
         MinimumJerk(np.zeros(6), [0, 0, 0, 0, 2.0, 0], 1.0).bind(rpy_task)
-    with pytest.raises(InvalidInputError, match="t must be a number"):
+    with pytest.raises(InvalidInputError, match="t must be a finite number of seconds"):
         MinimumJerk([0] * 6, [0] * 6, 1.0).bind(task).sample("soon")  # type: ignore[arg-type]
 
 

@@ -136,6 +136,27 @@ def positive_scalar(name: str, value: Any, *, allow_zero: bool = False) -> float
     return x
 
 
+def finite_scalar(name: str, value: Any, expected: str = "a finite number") -> float:
+    """A finite real number of any sign (a time, an offset): not a string, boolean or
+    sequence.
+
+    Raises:
+        GainError: not a real number, or an array.
+        NonFiniteError: NaN or an infinity.
+    """
+    if value is None or isinstance(value, _NOT_NUMBERS):
+        raise GainError(name, value, expected)
+    try:
+        arr = real_array(name, value, expected)
+    except (WrongTypeError, ShapeError):
+        raise GainError(name, value, expected) from None
+    if arr.ndim != 0:
+        raise GainError(name, value, f"{expected}, not an array")
+    if not np.isfinite(float(arr)):
+        raise NonFiniteError(name, value)
+    return float(arr)
+
+
 def integer(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> int:
     """An integer (``int`` or a NumPy integer, not a boolean) in ``[minimum, maximum]``."""
     bounds = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"

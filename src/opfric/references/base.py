@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector
+from .._validation import FloatArray, as_vector, finite_scalar, real_array
 from ..exceptions import (
     InvalidInputError,
     NonFiniteError,
@@ -81,10 +81,7 @@ class ReferenceData(NamedTuple):
 
 def as_points(name: str, value: ArrayLike) -> FloatArray:
     """``value`` as a finite (N, D) float array, N >= 1, D >= 1 (a vector is one point)."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, (), f"an array of numbers ({exc})") from None
+    arr = np.array(real_array(name, value, "an array of numbers (points, output dimension)"))
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
@@ -231,12 +228,7 @@ class BoundReference:
 
     def sample(self, t: float) -> ReferenceSample:
         """The reference at time ``t`` [s], as new arrays."""
-        try:
-            tt = float(t)
-        except (TypeError, ValueError):
-            raise InvalidInputError(f"t must be a number of seconds; got {t!r}") from None
-        if not np.isfinite(tt):
-            raise NonFiniteError("t", tt)
+        tt = finite_scalar("t", t, "a finite number of seconds")
         out = self.new_output()
         self.evaluate(tt, out)
         return ReferenceSample(out[0], out[1], out[2])
@@ -260,7 +252,7 @@ def _reference_data(reference: Reference, task: Task) -> ReferenceData:
         frames[0] = _point_rotation(reference, task, 0, frames[1])
         points[:, 3:6] = [_chart_point(reference, task, i, frames) for i in range(len(times))]
     if len(times) > 1:
-        coef = minimum_jerk_spline(times, points)
+        coef = _spline(reference, task, times, points)
     else:
         coef = np.zeros((0, 6, points.shape[1]))
     data = ReferenceData(
@@ -273,6 +265,34 @@ def _reference_data(reference: Reference, task: Task) -> ReferenceData:
     if isinstance(task, PoseTask):
         _check_representation(reference, task, data)
     return data
+
+
+def _spline(reference: Reference, task: Task, times: FloatArray, points: FloatArray) -> FloatArray:
+    """The spline's coefficients, refused when float64 cannot hold the path: each segment
+    evaluated at its end must give the next point (an interval so long that ``h^5``
+    overflows, or so short that the coefficients do, fails this)."""
+    with np.errstate(all="ignore"):
+        try:
+            coef = minimum_jerk_spline(times, points)
+        except (np.linalg.LinAlgError, ValueError):  # SciPy's system, singular in float64
+            coef = np.full((len(times) - 1, 6, points.shape[1]), np.nan)
+        powers = np.diff(times)[:, None] ** np.arange(6)  # (K, 6)
+        ends = np.einsum("kj,kjd->kd", powers, coef)
+    scale = 1.0 + float(np.abs(points).max())
+    if not (
+        np.all(np.isfinite(coef))
+        and np.all(np.isfinite(ends))
+        and np.allclose(ends, points[1:], rtol=1e-6, atol=1e-6 * scale)
+    ):
+        raise ReferencePathError(
+            repr(reference), repr(task),
+            f"float64 cannot represent its path between the times {times.tolist()} [s] "
+            "(an interval too long or too short for the distance it covers: the "
+            "polynomial's coefficients overflow or lose the points)",
+            "give the times in seconds of the motion, its intervals within a few orders "
+            "of magnitude of 1 s",
+        )  # fmt: skip
+    return coef
 
 
 def _chart_point(reference: Reference, task: PoseTask, i: int, frames: FloatArray) -> FloatArray:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_vector, positive_scalar
-from ..exceptions import NonFiniteError, ShapeError
+from .._validation import as_vector, finite_scalar, positive_scalar
+from ..exceptions import InvalidInputError, ShapeError
 from .base import Reference
 
 
@@ -37,9 +37,13 @@ class MinimumJerk(Reference):
         if y1.shape != y0.shape:
             raise ShapeError("goal", y1.shape, f"{y0.shape}, the shape of start")
         length = positive_scalar("duration", duration)
-        t0 = float(start_time)
-        if not np.isfinite(t0) or not np.isfinite(t0 + length):
-            raise NonFiniteError("start_time", start_time)
+        t0 = finite_scalar("start_time", start_time, "a finite number of seconds")
+        if not np.isfinite(t0 + length) or t0 + length <= t0:
+            raise InvalidInputError(
+                f"start_time = {t0:g} s and duration = {length:g} s: the move must end "
+                "after it starts, at a finite time (a duration too small to add to "
+                "start_time, or too large, is refused)"
+            )
         super().__init__(np.stack((y0, y1)), np.array([t0, t0 + length]))
 
     @property
