@@ -58,7 +58,7 @@ def test_the_compact_layout_of_a_single_friction_table(tmp_path):
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("model = [", "not valid TOML"),
+        ("model = [", "not a TOML file"),
         ('format = "opfric.gains"\nmodel = "dahl"', "format 'opfric.gains'"),
         ('version = 2\nmodel = "dahl"', "version 2; this opfric reads 1"),
         ('model = "coulomb"\njoints = ["a"]', "model 'coulomb'; expected one of"),

@@ -1,15 +1,19 @@
-"""A small TOML writer for the files opfric writes (friction files, gains files).
+"""TOML for the files opfric writes and reads (friction files, gains files).
 
 Python reads TOML (``tomllib``) but does not write it. The files opfric writes hold
 tables of strings, numbers, booleans and (nested) lists of them, which this module
 renders; reading them back with ``tomllib`` gives the same data (tested). Files are
-written atomically (:func:`opfric._files.write_text`).
+written atomically (:func:`opfric._files.write_text`). :func:`read_toml` reads one back,
+turning every way a file can be wrong (missing, a folder or a device, too large, not
+UTF-8, not TOML, nested past the parser's depth) into one reason in words.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
+import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,9 +21,54 @@ from typing import Any
 import numpy as np
 
 from ._files import write_text
-from .exceptions import InvalidInputError
+from .exceptions import InvalidInputError, WrongTypeError
 
-__all__ = ["dump_toml", "write_toml"]
+__all__ = ["MAX_TOML_BYTES", "TomlReadError", "dump_toml", "read_toml", "write_toml"]
+
+#: the largest TOML file opfric reads [bytes]: its files are a few kilobytes
+MAX_TOML_BYTES = 16 << 20
+
+
+class TomlReadError(Exception):
+    """Why a TOML file could not be read (a caller raises its own error with ``reason``)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+def read_toml(path: str | os.PathLike[str], *, name: str = "path") -> dict[str, Any]:
+    """The document of the TOML file ``path``.
+
+    Raises:
+        WrongTypeError: ``path`` is not a ``str`` or ``os.PathLike``.
+        TomlReadError: no such file, not a regular file, larger than
+            :data:`MAX_TOML_BYTES`, unreadable, not UTF-8, not TOML, or nested deeper than
+            the parser can follow.
+    """
+    if not isinstance(path, str | os.PathLike) or isinstance(os.fspath(path), bytes):
+        raise WrongTypeError(name, path, "path of a TOML file (str or Path)")
+    p = Path(path)
+    try:
+        if not p.exists():
+            raise TomlReadError("no such file")
+        if not p.is_file():
+            raise TomlReadError("not a regular file (a folder or a device)")
+        size = p.stat().st_size
+        if size > MAX_TOML_BYTES:
+            raise TomlReadError(f"{size} bytes; opfric's TOML files are at most {MAX_TOML_BYTES}")
+        data = p.read_bytes()
+    except OSError as exc:
+        raise TomlReadError(f"cannot read it: {exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise TomlReadError(f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise TomlReadError(f"not a TOML file: {exc}") from None
+    except RecursionError:
+        raise TomlReadError("its arrays or tables are nested too deeply to read") from None
+
 
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 

@@ -433,8 +433,13 @@ def default_design(robot: Robot, task: Task, friction: FrictionModel, *, dt: flo
     so: run the loop at the design's ``dt``.
 
     Raises:
+        WrongTypeError: ``robot`` is not a :class:`~opfric.Robot`.
         DesignError: ``task`` is not a task of ``robot``; as :func:`design_controller`.
     """
+    if not isinstance(robot, Robot):
+        raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
+    if not isinstance(task, Task):
+        raise WrongTypeError("task", task, "Task (PositionTask, PoseTask)")
     if task.robot is not robot:
         raise DesignError(f"the task {task!r} is not a task of robot {robot.name!r}")
     asked, reasons = dt, []

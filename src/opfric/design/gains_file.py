@@ -23,16 +23,15 @@ and the constraint that decided each number.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._toml import write_toml
+from .._toml import TomlReadError, read_toml, write_toml
 from .._validation import FloatArray, positive_per_joint, positive_scalar
-from ..exceptions import GainsFileError, InvalidInputError
+from ..exceptions import GainsFileError, InvalidInputError, WrongTypeError
 from ..robot import Robot
 from ..tasks import Task
 
@@ -75,7 +74,11 @@ class Gains:
         Raises:
             InvalidInputError: another arm, other joints or another task; the message
                 names both and how to get gains that fit.
+            WrongTypeError: ``robot`` is not a :class:`~opfric.Robot`, ``task`` not a
+                :class:`~opfric.tasks.Task`.
         """
+        if not isinstance(robot, Robot):
+            raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
         if self.robot and not _same_arm(self.robot, robot.name):
             raise InvalidInputError(
                 f"the gains were designed for robot {self.robot!r}, not {robot.name!r}: "
@@ -89,6 +92,8 @@ class Gains:
             )
         if task is None:
             return
+        if not isinstance(task, Task):
+            raise WrongTypeError("task", task, "Task (the run's task) or None")
         if (self.task and self.task != repr(task)) or self.kp.shape[0] != task.dim:
             designed = self.task or f"a task of {self.kp.shape[0]} components"
             raise InvalidInputError(
@@ -140,14 +145,11 @@ def load_gains(path: str | Path) -> Gains:
         GainsFileError: the file is missing, not TOML, not a gains file, or holds a bad
             value (the message names it).
     """
-    name = str(path)
     try:
-        with Path(path).open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise GainsFileError(name, "no such file") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise GainsFileError(name, f"not a TOML file ({exc})") from None
+        data = read_toml(path)
+    except TomlReadError as exc:
+        raise GainsFileError(str(path), exc.reason) from None
+    name = str(path)
     table = data.get("gains")
     if not isinstance(table, dict) or table.get("format") != FORMAT:
         raise GainsFileError(name, f"no [gains] table with format = {FORMAT!r}")

@@ -28,16 +28,15 @@ naming it.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._toml import write_toml
+from .._toml import TomlReadError, read_toml, write_toml
 from .._validation import FloatArray
-from ..exceptions import FrictionFileError, OpfricError
+from ..exceptions import FrictionFileError, OpfricError, WrongTypeError
 from ..friction import FrictionModel
 from ..robot import Robot
 from .models import FIT_MODELS, UNITS, fit_model
@@ -150,18 +149,15 @@ def load_friction_file(path: str | Path, *, robot: Robot | None = None) -> Frict
     Raises:
         FrictionFileError: as :func:`load_friction`; also a ``[stderr]`` table that lacks
             a parameter of the model, or holds a value that is not a number >= 0 or nan.
+        WrongTypeError: ``robot`` is neither a :class:`~opfric.Robot` nor ``None``.
     """
-    p = Path(path)
-    where = str(p)
-    if not p.is_file():
-        raise FrictionFileError(where, "no such file")
+    if robot is not None and not isinstance(robot, Robot):
+        raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot) or None")
     try:
-        with p.open("rb") as f:
-            doc = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise FrictionFileError(where, f"not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FrictionFileError(where, f"cannot read it: {exc}") from None
+        doc = read_toml(path)
+    except TomlReadError as exc:
+        raise FrictionFileError(str(path), exc.reason) from None
+    where = str(path)
     if doc.get("format", FORMAT) != FORMAT:
         raise FrictionFileError(where, f"format {doc.get('format')!r}; expected {FORMAT!r}")
     if doc.get("version", FORMAT_VERSION) != FORMAT_VERSION:
