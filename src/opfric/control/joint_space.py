@@ -23,8 +23,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._files import write_text
-from .._validation import FloatArray, as_vector
-from ..exceptions import InvalidInputError, NonFiniteError, ShapeError
+from .._validation import FloatArray, as_vector, real_array
+from ..exceptions import InvalidInputError, NonFiniteError, ShapeError, WrongTypeError
 from ..references import Reference
 from ..robot import Robot
 from ..tasks.base import TaskState
@@ -32,9 +32,12 @@ from ..tasks.joint import JointTask
 from .base import TaskSpaceController
 from .compensation import Compensation
 
-__all__ = ["JointReference", "JointSpaceController"]
+__all__ = ["MAX_REFERENCE_SAMPLES", "JointReference", "JointSpaceController"]
 
 _rnea = pin.rnea
+
+#: the most samples of a :class:`JointReference` a controller stores (at 6 joints, 144 MB)
+MAX_REFERENCE_SAMPLES = 1_000_000
 
 
 class JointReference:
@@ -69,6 +72,8 @@ class JointReference:
     ) -> None:
         self.t = as_vector("t", t)
         n = self.t.shape[0]
+        if n == 0:
+            raise ShapeError("t", self.t.shape, "(N,) with N >= 1 samples")
         self.angles = _matrix("angles", angles, n)
         nv = self.angles.shape[1]
         self.rates = _matrix("rates", rates, n, nv)
@@ -81,7 +86,11 @@ class JointReference:
         if accelerations is None:
             accelerations = np.gradient(self.rates, self.t, axis=0) if n > 1 else self.rates * 0
         self.accelerations = _matrix("accelerations", accelerations, n, nv)
+        if isinstance(joint_names, str):  # one name, not its letters
+            joint_names = [joint_names]
         names = joint_names if joint_names is not None else [f"joint{i + 1}" for i in range(nv)]
+        if not isinstance(names, list | tuple) or not all(isinstance(n, str) for n in names):
+            raise WrongTypeError("joint_names", joint_names, "list of joint names (str)")
         if len(names) != nv:
             raise ShapeError("joint_names", (len(names),), f"({nv},), one per column")
         self.joint_names = list(names)
@@ -135,7 +144,7 @@ class JointReference:
 
 
 def _matrix(name: str, value: ArrayLike, rows: int, cols: int | None = None) -> FloatArray:
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(name, value, "an array of numbers (samples, joints)")
     if arr.ndim != 2 or arr.shape[0] != rows or (cols is not None and arr.shape[1] != cols):
         raise ShapeError(name, arr.shape, f"({rows}, {cols if cols is not None else 'nv'})")
     if not np.all(np.isfinite(arr)):
@@ -190,28 +199,38 @@ class JointSpaceController(TaskSpaceController):
     ) -> None:
         """Track ``reference`` from the next :meth:`reset` (its time 0 is the reset).
 
-        A :class:`JointReference`, or a reference of the joint angles
+        A :class:`JointReference` (sampled here on the controller's clock, at most
+        :data:`MAX_REFERENCE_SAMPLES` samples), or a reference of the joint angles
         (:class:`~opfric.MinimumJerk`, :class:`~opfric.Waypoints` of ``nv`` angles, bound to
-        the joint task and checked as by every controller; ``q_guess`` is not needed). The
-        target ``y_desired`` becomes the reference's last angles.
+        the joint task and checked as by every controller, evaluated at each step's time;
+        ``q_guess`` is not needed, and checked if given). The target ``y_desired`` becomes
+        the reference's last angles.
 
         Raises:
             ShapeError: the reference is not for ``robot.nv`` joints.
+            InvalidInputError: a :class:`JointReference` of more than
+                :data:`MAX_REFERENCE_SAMPLES` samples at ``dt``.
         """
         nv = self.robot.nv
-        if isinstance(reference, Reference):
+        if isinstance(reference, Reference):  # evaluated at each step's time
             super().set_reference(reference, q_guess=q_guess)
-            assert self._bound is not None  # just bound
-            n = int(np.floor(reference.end_time / self.dt + 1e-9)) + 1
-            samples = [self._bound.sample(k * self.dt) for k in range(max(n, 1))]
-            theta, rate, acc = (np.array([s[i] for s in samples]) for i in range(3))
-            self._store(theta, rate, acc)
+            self._ref = np.zeros((0, 3, nv))
             self.joint_reference = None
             return
         if not isinstance(reference, JointReference) or reference.nv != nv:
             got = (reference.nv,) if isinstance(reference, JointReference) else ()
             raise ShapeError("reference", got, f"a JointReference for the robot's {nv} joints")
-        n = int(np.floor(reference.t[-1] / self.dt + 1e-9)) + 1
+        if q_guess is not None:
+            self.robot.check_q(q_guess, "q_guess")
+        n = max(int(np.floor(reference.t[-1] / self.dt + 1e-9)) + 1, 1)
+        if n > MAX_REFERENCE_SAMPLES:
+            raise InvalidInputError(
+                f"the joint reference ends at t = {reference.t[-1]:.6g} s: {n} samples of "
+                f"dt = {self.dt:g} s, more than the {MAX_REFERENCE_SAMPLES} this controller "
+                "keeps (its samples are stored for the run); split the reference, or give "
+                "the motion as a MinimumJerk or Waypoints reference of the joint angles "
+                "(evaluated at each step)"
+            )
         theta, rate, acc = reference.sample(np.arange(n) * self.dt)
         self._store(theta, rate, acc)
         self.joint_reference = reference
@@ -228,8 +247,11 @@ class JointSpaceController(TaskSpaceController):
         self._ref = np.concatenate((np.stack((theta, rate, acc), axis=1), rest))
 
     def set_target(self, y_desired: ArrayLike, *, q_guess: ArrayLike | None = None) -> None:
-        """Regulate to the constant joint angles ``y_desired`` [rad] (drops a reference)."""
+        """Regulate to the constant joint angles ``y_desired`` [rad] (drops a reference);
+        ``q_guess`` is not needed (checked if given)."""
         y_d = self.task.check_output(y_desired, "y_desired")
+        if q_guess is not None:
+            self.robot.check_q(q_guess, "q_guess")
         self._ref = np.zeros((1, 3, self.robot.nv))
         self._ref[0, 0] = y_d
         self.reference = self.joint_reference = None
@@ -245,19 +267,23 @@ class JointSpaceController(TaskSpaceController):
         Inputs are not validated (the real-time path). One Pinocchio pass (RNEA gives
         ``M u + C qd + g``).
         """
-        ref = self._ref
-        if ref.shape[0] == 0:
+        k = int(self._clock[0])  # the clock of every controller
+        if self._bound is not None:  # a reference of the joint angles, at this step's time
+            row = self._reference_out
+            self._bound.evaluate(k * self.dt, row)
+        elif self._ref.shape[0]:  # a joint reference's samples, or a target
+            row = self._ref[min(k, self._ref.shape[0] - 1)]
+        else:
             raise InvalidInputError("set_reference() or set_target() must be called before step()")
-        k = min(int(self._clock[0]), ref.shape[0] - 1)  # the clock of every controller
         theta = self.joint_task.angles(q)
-        error = self.task.error(ref[k, 0], theta)
-        u = np.asarray(ref[k, 2] + self.kv @ (ref[k, 1] - v) + self.kp @ error, dtype=np.float64)
+        error = self.task.error(row[0], theta)
+        u = np.asarray(row[2] + self.kv @ (row[1] - v) + self.kp @ error, dtype=np.float64)
         comp = self.compensation
         tau: FloatArray = np.array(_rnea(self.robot.model, self.robot.data, q, v, u)) + comp.torque(
             v
         )
         state = TaskState(theta, self._eye, None, self._eye)
-        self._reference_rows[:] = ref[k]  # recorded: last_y_desired
+        self._reference_rows[:] = row  # recorded: last_y_desired
         self._advance(v, u, state, error)
         self._clock[0] += 1
         return self._result(tau, out)

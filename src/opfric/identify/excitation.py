@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, positive_scalar
-from ..control.joint_space import JointReference
+from ..control.joint_space import MAX_REFERENCE_SAMPLES, JointReference
 from ..exceptions import InvalidInputError
 from ..robot import Robot
 
@@ -192,13 +192,21 @@ def excitation_reference(
 
     Raises:
         InvalidInputError: a joint's range would leave its limits: give another centre
-            or a smaller ``max_sweep``.
+            or a smaller ``max_sweep``; the experiment would take more than
+            :data:`~opfric.control.joint_space.MAX_REFERENCE_SAMPLES` samples (speeds or
+            amplitudes far outside the defaults).
     """
     design = design if design is not None else ExcitationDesign()
     dt = positive_scalar("dt", dt)
     c = np.zeros(robot.nv) if centre is None else as_vector("centre", centre, robot.nv)
     programs = [_program(design, j) for j in range(robot.nv)]
     duration = max(sum(p[1] for p in prog) for prog in programs) + design.dwell
+    if not duration / dt < MAX_REFERENCE_SAMPLES:
+        raise InvalidInputError(
+            f"the excitation {design} lasts {duration:.3g} s: more than the "
+            f"{MAX_REFERENCE_SAMPLES} samples of dt = {dt:g} s a joint reference may hold; "
+            "give speeds, amplitudes and times near the defaults of ExcitationDesign()"
+        )
     t: FloatArray = np.arange(int(np.ceil(duration / dt)) + 1, dtype=float) * dt
     angles = np.empty((t.shape[0], robot.nv))
     rates = np.empty_like(angles)

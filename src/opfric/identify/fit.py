@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, integer
 from ..exceptions import WrongTypeError
 from ..friction import FrictionModel
 from ..robot import Robot
@@ -220,6 +220,7 @@ def identify_friction(
     Raises:
         WrongTypeError: ``robot`` is not a :class:`~opfric.Robot`.
         ChoiceError: unknown ``model`` or ``torque_timing``.
+        GainError: ``window`` is not a positive integer.
         FrictionLogError: a defect of the log (a missing column, a joint that never
             moves or never reverses, ...), naming the column or joint.
         IdentificationError: the data cannot give a model (e.g. no sliding at all).
@@ -227,6 +228,8 @@ def identify_friction(
     if not isinstance(robot, Robot):
         raise WrongTypeError("robot", robot, "Robot (opfric.load_robot)")
     spec = fit_model(model)
+    if window is not None:
+        window = integer("window", window, minimum=1)
     if not isinstance(log, FrictionLog):
         if not isinstance(log, str | Path):
             raise WrongTypeError("log", log, "FrictionLog or the path of a log")

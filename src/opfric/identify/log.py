@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -23,8 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._files import write_text
-from .._validation import FloatArray
-from ..exceptions import FrictionLogError, TrajectoryFileError
+from .._validation import FloatArray, real_array
+from ..exceptions import FrictionLogError, OpfricError, TrajectoryFileError, WrongTypeError
 from ..robot import Robot
 
 __all__ = ["JITTER_TOLERANCE", "FrictionLog"]
@@ -43,14 +44,15 @@ class FrictionLog:
         q: joint angles [rad] (or displacements [m]), one per joint, shape (N, n); for a
             continuous joint its angle (wrapped or not).
         tau: joint torques [N m] (or forces [N]) the drives applied, shape (N, n).
-        joint_names: the joints of the columns, as in the URDF.
+        joint_names: the joints of the columns, as in the URDF (one string is one joint).
         v: measured joint rates [rad/s], shape (N, n), if the log has them (the fit
             differentiates ``q`` itself and uses ``v`` only to check it).
         source: where the log came from, for messages.
 
     Raises:
-        FrictionLogError: a wrong shape, a NaN, a non-increasing ``t``, a sample period
-            that jumps, repeated or empty joint names.
+        FrictionLogError: a wrong shape, a value that is not a finite number, a
+            non-increasing ``t``, a sample period that jumps, joint names that are not
+            distinct non-empty strings.
     """
 
     def __init__(
@@ -63,10 +65,20 @@ class FrictionLog:
         v: ArrayLike | None = None,
         source: str = "<arrays>",
     ) -> None:
-        self.source = source
-        names = [str(n) for n in joint_names]
+        self.source = str(source)
+        if isinstance(joint_names, str):  # one name, not its letters
+            joint_names = [joint_names]
+        if not isinstance(joint_names, Sequence) or not all(
+            isinstance(n, str) for n in joint_names
+        ):
+            raise FrictionLogError(
+                self.source, f"joint_names must be a list of joint names (str); got {joint_names!r}"
+            )
+        names = list(joint_names)
         if not names or any(not n for n in names) or len(set(names)) != len(names):
-            raise FrictionLogError(source, f"joint names must be distinct and non-empty: {names}")
+            raise FrictionLogError(
+                self.source, f"joint names must be distinct and non-empty: {names}"
+            )
         self.joint_names = names
         n = len(names)
         self.t = self._column("t", t)
@@ -96,8 +108,14 @@ class FrictionLog:
             )
         self.jitter = float(deviation.max())
 
+    def _numbers(self, name: str, value: ArrayLike) -> FloatArray:
+        try:
+            return real_array(name, value, "an array of numbers")
+        except OpfricError as exc:
+            raise FrictionLogError(self.source, str(exc)) from None
+
     def _column(self, name: str, value: ArrayLike) -> FloatArray:
-        arr = np.asarray(value, dtype=float)
+        arr = self._numbers(name, value)
         if arr.ndim != 1:
             raise FrictionLogError(self.source, f"{name} has shape {arr.shape}; expected (N,)")
         bad = np.flatnonzero(~np.isfinite(arr))
@@ -109,7 +127,7 @@ class FrictionLog:
         return arr
 
     def _block(self, prefix: str, value: ArrayLike, rows: int, n: int) -> FloatArray:
-        arr = np.asarray(value, dtype=float)
+        arr = self._numbers(prefix, value)
         if arr.ndim == 1 and n == 1:
             arr = arr[:, None]
         if arr.shape != (rows, n):
@@ -194,12 +212,21 @@ class FrictionLog:
         """Read a CSV log, or an opfric ``.npz`` trajectory (which needs ``robot``).
 
         Raises:
+            WrongTypeError: ``path`` is not a ``str`` or ``Path``, ``robot`` not a Robot.
             FrictionLogError: no such file, unreadable, a missing column, a value that is
                 not a number, or any defect of :class:`FrictionLog`.
         """
+        if not isinstance(path, str | os.PathLike) or isinstance(os.fspath(path), bytes):
+            raise WrongTypeError("path", path, "path of a CSV log or .npz trajectory (str or Path)")
+        if robot is not None and not isinstance(robot, Robot):
+            raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot) or None")
         p = Path(path)
-        if not p.is_file():
-            raise FrictionLogError(str(p), "no such file")
+        try:
+            found = p.is_file()
+        except OSError as exc:  # a name too long, ...
+            raise FrictionLogError(str(p), f"cannot read it: {exc.strerror or exc}") from None
+        if not found:
+            raise FrictionLogError(str(p), "no such file" if not p.exists() else "not a file")
         if p.suffix.lower() == ".npz":
             from ..sim import Trajectory
 
@@ -253,6 +280,8 @@ def _read_csv(path: Path) -> FrictionLog:
             body = [row for row in reader if row and any(c.strip() for c in row)]
     except UnicodeDecodeError:
         raise FrictionLogError(source, "not a text (CSV) file") from None
+    except csv.Error as exc:  # a NUL byte, a field past the csv module's limit
+        raise FrictionLogError(source, f"not a CSV log: {exc}") from None
     except OSError as exc:
         raise FrictionLogError(source, f"cannot read: {exc.strerror or exc}") from None
     if "t" not in header:
