@@ -149,6 +149,10 @@ def weighted_inverse(
         threshold: see :func:`damping`.
         max_damping: see :func:`damping`.
         damped: ``False`` gives the undamped inverse whatever the singular values.
+
+    Raises:
+        InvalidInputError: ``damped=False`` where ``J`` has rank below ``m`` (no undamped
+            inverse exists). A zero ``J`` (damped) gives ``J# = 0`` and ``N = I``.
     """
     X = np.linalg.solve(M, J.T)  # M^-1 J', (n, m)
     A = J @ X
@@ -156,7 +160,16 @@ def weighted_inverse(
     lam2 = damping(float(sigma[-1]), float(sigma[0]), threshold=threshold, max_damping=max_damping)
     if not damped:
         lam2 = 0.0
-    inverse = np.linalg.solve(A + lam2 * np.eye(A.shape[0]), X.T).T  # A symmetric
+    if damped and sigma[0] == 0.0:  # J = 0: no task direction, J# = 0 (the damped limit)
+        inverse = np.zeros((J.shape[1], J.shape[0]))
+    else:
+        try:
+            inverse = np.linalg.solve(A + lam2 * np.eye(A.shape[0]), X.T).T  # A symmetric
+        except np.linalg.LinAlgError:
+            raise InvalidInputError(
+                f"J M^-1 J' is singular (J of shape {J.shape} has rank below "
+                f"{J.shape[0]}): the undamped inverse does not exist there; use damped=True"
+            ) from None
     projector = np.eye(J.shape[1]) - inverse @ J
     return WeightedInverse(inverse, projector, float(sigma[-1]), float(sigma[0]), lam2)
 
@@ -170,6 +183,8 @@ def _factor(
     eig = np.linalg.eigvalsh(A)
     sigma_min = float(np.sqrt(max(eig[0], 0.0)))
     sigma_max = float(np.sqrt(max(eig[-1], 0.0)))
+    if sigma_max == 0.0:  # J = 0: no task direction, J# = 0 (the damped limit); u = u_0
+        return X, np.eye(A.shape[0]), 0.0
     lam2 = damping(sigma_min, sigma_max, threshold=threshold, max_damping=max_damping)
     if lam2:
         A[np.diag_indices_from(A)] += lam2
@@ -422,9 +437,12 @@ def default_posture(robot: Robot, q_rest: ArrayLike) -> Posture:
     ``min(POSTURE_LIMIT_MARGIN, range / 4)`` from each limit.
 
     Raises:
+        WrongTypeError: ``robot`` is not a :class:`~opfric.robot.Robot`.
         ShapeError, InvalidInputError: ``q_rest`` is not a configuration of ``robot``
             inside its limits.
     """
+    if not isinstance(robot, Robot):
+        raise WrongTypeError("robot", robot, "Robot (from opfric.load_robot)")
     lower, upper = robot.position_limits
     model = robot.model
     ranges = [

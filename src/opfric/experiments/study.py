@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import __version__
-from .._validation import FloatArray, positive_scalar
+from .._validation import FloatArray, integer, positive_scalar
 from ..control.registry import compensation_label
 from ..exceptions import (
     ChoiceError,
@@ -113,6 +113,28 @@ def _frozen(name: str, value: ArrayLike) -> GainValue:
     return tuple(tuple(float(v) for v in row) for row in arr)
 
 
+def _friction_triple(
+    value: Any,
+) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None:
+    """``StudySpec.friction`` checked: ``None``, or ``(sigma0, fc, fv)`` that make a
+    :class:`~opfric.DahlFriction` (one value per joint each)."""
+    if value is None:
+        return None
+    if not isinstance(value, tuple | list) or len(value) != len(FACTOR_KINDS):
+        raise WrongTypeError(
+            "friction", value, "(sigma0, fc, fv) tuple, one value per joint each, or None"
+        )
+    try:
+        model = DahlFriction(*value)
+    except OpfricError as exc:
+        raise InvalidInputError(f"friction {value!r} is not a Dahl model: {exc}") from None
+    return (
+        tuple(map(float, model.sigma0)),
+        tuple(map(float, model.fc)),
+        tuple(map(float, model.fv)),
+    )
+
+
 @dataclass(frozen=True)
 class StudyGains:
     """The controllers' gains of a study (``None``: the arm's data file, else the design of
@@ -176,11 +198,14 @@ class StudySpec:
         if self.tip is not None and not isinstance(self.tip, str):
             raise WrongTypeError("tip", self.tip, "frame name (a str)")
         try:
-            locks = tuple((str(n), None if v is None else float(v)) for n, v in self.locks)
-        except (TypeError, ValueError):
+            locks = tuple((n, None if v is None else float(v)) for n, v in self.locks)
+            named = all(isinstance(n, str) and n for n, _ in locks)
+        except (TypeError, ValueError, OverflowError):
+            named = False
+        if not named:
             raise InvalidInputError(
                 f"locks {self.locks!r}: expected (joint name, position or None) pairs"
-            ) from None
+            )
         object.__setattr__(self, "locks", locks)
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise GainError("runs", self.runs, "a positive integer")
@@ -196,8 +221,13 @@ class StudySpec:
         if np.any(np.asarray(spread) < 0):
             raise GainError("spread", self.spread, "non-negative")
         object.__setattr__(self, "spread", spread)
+        object.__setattr__(self, "friction", _friction_triple(self.friction))
+        if not isinstance(self.gains, StudyGains):
+            raise WrongTypeError("gains", self.gains, "StudyGains (see StudySpec.with_gains)")
         if isinstance(self.compensations, str):
             object.__setattr__(self, "compensations", (self.compensations,))
+        if not isinstance(self.compensations, tuple | list):
+            raise WrongTypeError("compensations", self.compensations, "tuple of law names")
         laws = tuple(self.compensations)
         if not laws:
             raise InvalidInputError("compensations is empty; give at least one law, e.g. 'dahl'")
@@ -206,7 +236,7 @@ class StudySpec:
         if len(set(laws)) != len(laws):
             raise InvalidInputError(f"compensations {list(laws)} names a law twice")
         object.__setattr__(self, "compensations", laws)
-        if self.sensor not in SENSORS:
+        if not isinstance(self.sensor, str) or self.sensor not in SENSORS:
             raise ChoiceError("sensor", self.sensor, SENSORS)
         if self.duration is not None:
             object.__setattr__(self, "duration", positive_scalar("duration", self.duration))
@@ -231,9 +261,14 @@ class StudySpec:
                 spread for that parameter and joint.
 
         Raises:
+            WrongTypeError: ``model`` is not a friction model, ``stderr`` not a mapping.
             InvalidInputError: the model lacks a parameter, or a standard error is missing,
                 negative or of the wrong shape.
         """
+        if not isinstance(model, FrictionModel):
+            raise WrongTypeError("model", model, "friction model (e.g. opfric.load_friction)")
+        if stderr is not None and not isinstance(stderr, Mapping):
+            raise WrongTypeError("stderr", stderr, "mapping of parameter name -> errors")
         params = model.parameters
         values = []
         for kind in FACTOR_KINDS:
@@ -321,7 +356,7 @@ def _standard_errors(name: str, value: ArrayLike, size: int) -> FloatArray:
 # --- the draws and one simulation -----------------------------------------------------
 
 
-def draw_scales(nv: int, *, runs: int, spread: float | ArrayLike, seed: int) -> FloatArray:
+def draw_scales(nv: int, *, runs: int, spread: float | ArrayLike, seed: int | None) -> FloatArray:
     """The multiplicative factors of the study, shape (runs, 3, nv): sigma0, fc, fv.
 
     One generator seeded by ``seed`` draws all of them, run after run, so the first
@@ -331,16 +366,24 @@ def draw_scales(nv: int, *, runs: int, spread: float | ArrayLike, seed: int) -> 
         nv: the number of joints.
         runs: how many plants.
         spread: the standard deviation of the log of the factors: a scalar, or (3, nv).
-        seed: the generator's seed.
+        seed: the generator's seed (a non-negative integer; ``None``: fresh entropy).
+
+    Raises:
+        GainError: ``nv``, ``runs`` or ``seed`` not an integer in range, ``spread``
+            negative or not finite.
+        ShapeError: ``spread`` neither a scalar nor (3, nv).
     """
+    nv = integer("nv", nv, minimum=1)
+    runs = integer("runs", runs, minimum=0)
+    if seed is not None:
+        seed = integer("seed", seed, minimum=0)
+    spreads = np.asarray(_frozen("spread", spread), dtype=float)
+    if spreads.ndim != 0 and spreads.shape != (3, nv):
+        raise ShapeError("spread", spreads.shape, f"a scalar or (3, {nv}): sigma0, fc, fv")
+    if np.any(spreads < 0):
+        raise GainError("spread", spreads.tolist(), "non-negative")
     rng = np.random.default_rng(seed)
     normal = rng.standard_normal((runs, 3, nv))
-    if np.ndim(spread) == 0:
-        scales: FloatArray = np.exp(float(spread) * normal)  # type: ignore[arg-type]
-        return scales
-    spreads = np.asarray(spread, dtype=float)
-    if spreads.shape != (3, nv):
-        raise ShapeError("spread", spreads.shape, f"a scalar or (3, {nv}): sigma0, fc, fv")
     scaled: FloatArray = np.exp(spreads * normal)
     return scaled
 
@@ -602,7 +645,13 @@ def run_study(
     from .study_dask import check_where, compute, study_client
 
     started = time.perf_counter()
+    if not isinstance(spec, StudySpec):
+        raise WrongTypeError("spec", spec, "StudySpec")
     check_where(client=client, workers=workers, scheduler=scheduler)
+    if progress is not None and not callable(progress):
+        raise WrongTypeError("progress", progress, "function of a StudyProgress, or None")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise GainError("retries", retries, "a non-negative integer")
     scen = study_scenario(spec)  # bad robots, gains or friction fail here, not in a worker
     joints = list(scen.robot.joint_names)
     scales = draw_scales(scen.robot.nv, runs=spec.runs, spread=spec.spread, seed=spec.seed)

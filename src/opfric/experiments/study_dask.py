@@ -97,9 +97,15 @@ def check_where(
     """Check where a study is asked to run (at most one of the three, each well formed).
 
     Raises:
-        InvalidInputError: more than one given, ``workers`` not a positive integer, or
-            ``scheduler`` not an address ``tcp://HOST:PORT``.
+        InvalidInputError: more than one given, ``client`` not a ``distributed.Client``,
+            ``workers`` not a positive integer, or ``scheduler`` not an address
+            ``tcp://HOST:PORT``.
     """
+    if client is not None:
+        from distributed import Client
+
+        if not isinstance(client, Client):
+            raise WrongTypeError("client", client, "distributed.Client")
     options = (("client", client), ("workers", workers), ("scheduler", scheduler))
     given = [name for name, value in options if value is not None]
     if len(given) > 1:
