@@ -1,7 +1,9 @@
 """A few hundred seeded calls of benchmarks/fuzz.py over the parts of the API whose input
 checks this suite guards (robots and their files, tasks, friction models, sensors,
-defaults): no foreign exception, no silent NaN, no wrong result, no
-hang and no crash. The full run (20,000 calls) is ``benchmarks/fuzz.py --calls 20000``."""
+defaults; and the second wave's references, redundancy, tracking, design, identification,
+joint space, studies on an in-process cluster, the command line and the metrics): no
+foreign exception, no silent NaN, no wrong result, no hang and no crash. The full run
+(20,000 calls over every family) is ``benchmarks/fuzz.py --calls 20000``."""
 
 from __future__ import annotations
 
@@ -16,6 +18,10 @@ import pytest
 import opfric
 
 GUARDED = ["load", "robot", "tasks", "friction", "sensors", "defaults"]
+SECOND_WAVE = [
+    "references", "redundancy", "tracking", "design", "identify", "joint_space", "study",
+    "cli", "metrics",
+]  # fmt: skip
 FAILURES = ("foreign", "nonfinite", "wrong", "hang", "crash")
 
 
@@ -54,3 +60,25 @@ def test_fuzzed_calls_of_the_guarded_families_fail_only_with_opfric_errors(fuzz)
     # the calls ran: many were valid, many were refused as they should be
     assert counts["ok"] > 30
     assert counts["opfric_error"] > 100
+
+
+def test_the_fuzz_tells_a_cli_refusal_from_a_cli_bug(fuzz):
+    ns = fuzz.namespace()
+    refused = fuzz.run_call("use_cli(['simulate', '--robot', 'nope'])", ns, invalid=True)
+    assert refused == {"outcome": "opfric_error", "type": "exit 2"}
+    done = fuzz.run_call("use_cli(['--help'])", ns, invalid=False)
+    assert done["outcome"] == "ok"
+    with pytest.raises(fuzz.CliForeign, match="exit code 3"):
+        fuzz.check_cli_exit(3, "")
+    with pytest.raises(fuzz.CliForeign, match="internal error: KeyError"):
+        fuzz.check_cli_exit(1, "opfric: internal error: KeyError: 'x' (at cli.py:12; this is a bug")
+
+
+def test_fuzzed_calls_of_the_second_wave_fail_only_with_opfric_errors(fuzz):
+    summary = fuzz.fuzz(200, 20261216, families=SECOND_WAVE, timeout=60.0, progress=False)
+    counts = summary["counts"]
+    found = {outcome: counts[outcome] for outcome in FAILURES if counts[outcome]}
+    assert not found, json.dumps(summary["failures"][:10], indent=1)
+    assert counts["ok"] > 30
+    assert counts["opfric_error"] > 60
+    assert set(summary["by_family"]) == set(SECOND_WAVE)  # every family ran
