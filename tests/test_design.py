@@ -162,6 +162,30 @@ def test_effort_rule_on_a_redundant_arm_uses_the_laws_inverse():
         design.controller("dahl")  # a redundant arm's law needs one
 
 
+def test_effort_rule_where_the_task_barely_accelerates_a_joint():
+    """z1 with its gripper joint (7 joints, a 6-output pose task): J^# gives that joint an
+    inertial term ~1e-19 against a viscous one ~10. The bandwidth at which the rule binds
+    solves w^2 d A + w d B = budget (the textbook root cancelled to w = 0, and
+    design_controller then divided by zero: `opfric simulate --robot z1`)."""
+    robot = opfric.load_robot("z1")
+    task = opfric.PoseTask(robot, orientation="rpy")
+    friction = default_friction(robot)
+    ws = sample_workspace(task)
+    effort = rules.EffortModel(ws, rules.friction_levels(friction))
+    move = 0.1
+    bound = effort.bandwidth(move)
+    k, i = bound.sample, bound.joint
+    w = bound.value
+    assert w > 0
+    used = w * w * move * effort.inertial[k, i] + w * move * effort.viscous[k, i]
+    assert used == pytest.approx(effort.budget[k, i], rel=1e-9)
+    a, b = move * effort.inertial, move * effort.viscous  # every joint fits at w
+    assert np.all(w * w * a + w * b <= effort.budget * (1 + 1e-9))
+    with pytest.raises(SamplePeriodError, match="jointGripper.* would work"):
+        design_controller(task, friction, dt=5e-4)  # a refusal naming the dt, not a crash
+    assert design_controller(task, friction, dt=1e-5).bandwidth > 0
+
+
 def test_effort_rule_holds_in_every_direction_at_every_sampled_configuration(ur5_case, rng):
     robot, task, _, design = ur5_case
     ws = design.workspace

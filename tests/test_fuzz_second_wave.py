@@ -19,7 +19,6 @@ from opfric.control.redundancy import (
 )
 from opfric.design import default_design, load_gains
 from opfric.exceptions import (
-    DesignError,
     FixedFrameError,
     FrictionFileError,
     FrictionLogError,
@@ -104,13 +103,6 @@ def test_the_weighted_inverse_of_a_zero_jacobian_is_zero() -> None:
 def test_default_posture_needs_a_robot() -> None:
     with pytest.raises(WrongTypeError, match=r"robot must be a Robot .* got str 'pelican'"):
         default_posture("pelican", [0.1, 0.2])  # type: ignore[arg-type]
-
-
-def test_design_refuses_a_redundant_task_and_names_the_fix(pelican: opfric.Robot) -> None:
-    """Before: numpy's LinAlgError from solving with the (1, 2) Jacobian."""
-    task = opfric.PositionTask(pelican, axes="x")
-    with pytest.raises(DesignError, match=r"square task .* lock 1 joints .* or take a task of 2"):
-        opfric.design_controller(task, plant(), dt=5e-4)
 
 
 def test_default_design_needs_a_robot(pelican: opfric.Robot) -> None:

@@ -217,7 +217,11 @@ class EffortModel:
         if not np.any(self.limited):
             return Bound(math.inf, "no effort limits in the model")
         a, b = move * self.inertial, move * self.viscous
-        root = (-b + np.sqrt(b * b + 4.0 * a * self.budget)) / (2.0 * a)  # (k, n)
+        # the positive root of a w^2 + b w = budget, as 2 budget / (b + sqrt(b^2 + 4 a budget)):
+        # the textbook form (-b + sqrt(...)) / 2a cancels to 0 where a << b (a joint the
+        # task barely accelerates: a redundant arm's last joint, a ~ 1e-19)
+        with np.errstate(divide="ignore"):  # a = b = 0: no bound from this joint (inf)
+            root = 2.0 * self.budget / (b + np.sqrt(b * b + 4.0 * a * self.budget))  # (k, n)
         root = np.where(self.limited, root, np.inf)
         k, i = np.unravel_index(int(np.argmin(root)), root.shape)
         robot = self.workspace.task.robot
