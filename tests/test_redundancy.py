@@ -318,6 +318,8 @@ def test_posture_is_checked(panda):
     q_rest = panda.q_from_angles(PANDA_READY)
     with pytest.raises(GainError, match="kp must be positive"):
         Posture(q_rest, kp=0.0, kv=1.0)
+    with pytest.raises(GainError, match=r"kv must be positive \(a scalar or one value .*got \[\]"):
+        Posture(q_rest, kp=1.0, kv=[])  # was an IndexError when bound
     with pytest.raises(GainError, match="limit_gain must be a number >= 0"):
         Posture(q_rest, kp=1.0, kv=1.0, limit_gain=-1.0)
     with pytest.raises(GainError, match="limit_margin must be a positive number"):

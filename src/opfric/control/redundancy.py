@@ -469,7 +469,7 @@ def _full(value: FloatArray, size: int) -> FloatArray:
 
 def _positive_gains(name: str, value: ArrayLike) -> FloatArray:
     arr = per_joint(name, value)
-    if np.any(arr <= 0):
+    if arr.size == 0 or np.any(arr <= 0):
         raise GainError(name, arr.tolist(), "positive (a scalar or one value per joint)")
     return arr
 
