@@ -1331,7 +1331,9 @@ def chk_design(design: Any) -> Any:
     report = design.report()
     if "Design for" not in report or not isinstance(report, str):
         raise WrongResult("the report is not the design's")
-    json.dumps(design.as_dict(), allow_nan=False)
+    from opfric._json import json_text
+
+    json.loads(json_text(design.as_dict()))  # what opfric design --json prints: strict JSON
     return {"report": report, "k0": design.k0}
 
 

@@ -181,7 +181,7 @@ def test_effort_rule_where_the_task_barely_accelerates_a_joint():
     assert used == pytest.approx(effort.budget[k, i], rel=1e-9)
     a, b = move * effort.inertial, move * effort.viscous  # every joint fits at w
     assert np.all(w * w * a + w * b <= effort.budget * (1 + 1e-9))
-    with pytest.raises(SamplePeriodError, match="jointGripper.* would work"):
+    with pytest.raises(SamplePeriodError, match=r"jointGripper.* would work"):
         design_controller(task, friction, dt=5e-4)  # a refusal naming the dt, not a crash
     assert design_controller(task, friction, dt=1e-5).bandwidth > 0
 
@@ -542,6 +542,23 @@ def test_cli_design_json_and_gains_file(tmp_path, capsys):
     gains = load_gains(out)
     assert data["kp"] == gains.kp.tolist() and data["dt"] == 5e-4
     assert "decided by" in captured.err  # the report goes to stderr with --json
+
+
+def _refuse(token: str) -> None:
+    raise AssertionError(f"{token} is not JSON")
+
+
+def test_cli_design_json_is_json_where_a_bound_is_infinite(capsys):
+    """On a redundant task (the Pelican's x alone) the certificate's alpha_max is inf;
+    --json wrote it as Infinity, which JSON parsers refuse: it is null."""
+    task = opfric.PositionTask(opfric.load_robot("pelican"), axes="x")
+    design = design_controller(task, default_friction(task.robot), dt=1.5e-4)
+    assert math.isinf(design.certificate.alpha_max)
+    argv = ["design", "--robot", "pelican", "--task", "position:x", "--dt", "1.5e-4", "--json"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out, parse_constant=_refuse)
+    assert data["certificate"]["alpha_max"] is None
+    assert data["certificate"]["alpha_min"] > 0 and data["kp"][0] > 0  # the rest as numbers
 
 
 def test_cli_design_friction_file_and_task(tmp_path, capsys):

@@ -100,6 +100,25 @@ def test_the_weighted_inverse_of_a_zero_jacobian_is_zero() -> None:
         weighted_inverse(np.ones((2, 3)), np.eye(3), damped=False)
 
 
+def test_weighted_values_past_float_range_are_refused() -> None:
+    """Before: numpy's LinAlgError (eigenvalues did not converge on infinities)."""
+    rng = np.random.default_rng(695)
+    J, M = rng.normal(size=(3, 6)) * 1e150, np.eye(6) * 1e-200
+    with pytest.raises(InvalidInputError, match=r"J M\^-1 J' overflows float64 \(\|J\| up to"):
+        weighted_inverse(J, M)
+    with pytest.raises(InvalidInputError, match=r"M of shape \(6, 6\) is singular"):
+        weighted_inverse(J[:, :6] * 1e-150, np.zeros((6, 6)))
+
+
+def test_posture_and_study_gains_past_float_range_are_refused(ur5: opfric.Robot) -> None:
+    """Before: OverflowError from float(10**400)."""
+    q = ur5.neutral()
+    with pytest.raises(GainError, match="limit_gain must be a non-negative number"):
+        opfric.Posture(q, kp=1.0, kv=1.0, limit_gain=10**400)
+    with pytest.raises(GainError, match=r"kp must be finite; got an integer"):
+        StudySpec().with_gains(kp=-(10**400))
+
+
 def test_default_posture_needs_a_robot() -> None:
     with pytest.raises(WrongTypeError, match=r"robot must be a Robot .* got str 'pelican'"):
         default_posture("pelican", [0.1, 0.2])  # type: ignore[arg-type]

@@ -320,7 +320,7 @@ def test_posture_is_checked(panda):
         Posture(q_rest, kp=0.0, kv=1.0)
     with pytest.raises(GainError, match=r"kv must be positive \(a scalar or one value .*got \[\]"):
         Posture(q_rest, kp=1.0, kv=[])  # was an IndexError when bound
-    with pytest.raises(GainError, match="limit_gain must be a number >= 0"):
+    with pytest.raises(GainError, match="limit_gain must be a non-negative number"):
         Posture(q_rest, kp=1.0, kv=1.0, limit_gain=-1.0)
     with pytest.raises(GainError, match="limit_margin must be a positive number"):
         Posture(q_rest, kp=1.0, kv=1.0, limit_margin=0.0)

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector, per_joint
+from .._validation import FloatArray, as_vector, per_joint, positive_scalar
 from ..exceptions import GainError, InvalidInputError, WrongTypeError
 from ..robot import Robot
 
@@ -108,8 +108,24 @@ def damping(
 
 
 def weighted_singular_values(J: FloatArray, M: FloatArray) -> FloatArray:
-    """Singular values of ``J M^(-1/2)``, descending: ``sqrt(eig(J M^-1 J'))``."""
-    A = J @ np.linalg.solve(M, J.T)
+    """Singular values of ``J M^(-1/2)``, descending: ``sqrt(eig(J M^-1 J'))``.
+
+    Raises:
+        InvalidInputError: ``M`` is singular, or ``J M^-1 J'`` overflows float64 (``J``
+            and ``M`` far outside the range of an arm's, e.g. ``J ~ 1e150``).
+    """
+    with np.errstate(all="ignore"):
+        try:
+            A = J @ np.linalg.solve(M, J.T)
+        except np.linalg.LinAlgError:
+            raise InvalidInputError(
+                f"M of shape {M.shape} is singular: a mass matrix is positive definite"
+            ) from None
+    if not np.all(np.isfinite(A)):
+        raise InvalidInputError(
+            f"J M^-1 J' overflows float64 (|J| up to {np.abs(J).max():.3g}, |M| up to "
+            f"{np.abs(M).max():.3g}): give the Jacobian and mass matrix of an arm, in SI units"
+        )
     eig = np.linalg.eigvalsh(0.5 * (A + A.T))
     result: FloatArray = np.sqrt(np.clip(eig[::-1], 0.0, None))
     return result
@@ -152,11 +168,12 @@ def weighted_inverse(
 
     Raises:
         InvalidInputError: ``damped=False`` where ``J`` has rank below ``m`` (no undamped
-            inverse exists). A zero ``J`` (damped) gives ``J# = 0`` and ``N = I``.
+            inverse exists); as :func:`weighted_singular_values`. A zero ``J`` (damped)
+            gives ``J# = 0`` and ``N = I``.
     """
+    sigma = weighted_singular_values(J, M)  # checks M and the range of J M^-1 J'
     X = np.linalg.solve(M, J.T)  # M^-1 J', (n, m)
     A = J @ X
-    sigma = weighted_singular_values(J, M)
     lam2 = damping(float(sigma[-1]), float(sigma[0]), threshold=threshold, max_damping=max_damping)
     if not damped:
         lam2 = 0.0
@@ -293,8 +310,8 @@ class Posture:
         self.q_rest = as_vector("q_rest", q_rest)
         self._kp = _positive_gains("kp", kp)
         self._kv = _positive_gains("kv", kv)
-        self.limit_gain = _number("limit_gain", limit_gain, allow_zero=True)
-        self.limit_margin = _number("limit_margin", limit_margin, allow_zero=False)
+        self.limit_gain = positive_scalar("limit_gain", limit_gain, allow_zero=True)
+        self.limit_margin = positive_scalar("limit_margin", limit_margin)
 
     @property
     def kp(self) -> FloatArray:
@@ -472,13 +489,3 @@ def _positive_gains(name: str, value: ArrayLike) -> FloatArray:
     if arr.size == 0 or np.any(arr <= 0):
         raise GainError(name, arr.tolist(), "positive (a scalar or one value per joint)")
     return arr
-
-
-def _number(name: str, value: float, *, allow_zero: bool) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise GainError(name, value, "a number") from None
-    if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        raise GainError(name, value, "a number >= 0" if allow_zero else "a positive number")
-    return x

@@ -13,9 +13,9 @@ a message naming the value that would work (:func:`opfric.cli.main` maps the cod
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
+from .._json import json_text
 from ..exceptions import ChoiceError
 from ..friction import FrictionModel
 from ..robot import Robot
@@ -94,7 +94,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         design.save(args.out)
         print(f"wrote {args.out}", file=text)
     if args.json:
-        print(json.dumps(design.as_dict()))
+        print(json_text(design.as_dict()))
     return 0
 
 

@@ -154,7 +154,13 @@ class Design:
         return save_gains(self, path)
 
     def as_dict(self) -> dict[str, Any]:
-        """The design as plain data (lists, floats, strings), for JSON and gains files."""
+        """The design as plain data (lists, floats, strings), for JSON and gains files.
+
+        A bound that does not exist is ``inf`` (``alpha_max`` of a redundant task,
+        ``effort_bandwidth`` of an arm without effort limits): gains files keep it (TOML
+        has ``inf``), ``opfric design --json`` writes it as ``null``
+        (:func:`opfric._json.json_text`).
+        """
         robot = self.robot
         cert = self.certificate
         return {

@@ -42,12 +42,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import __version__
-from .._validation import FloatArray, integer, positive_scalar
+from .._validation import FloatArray, integer, positive_scalar, real_array
 from ..control.registry import compensation_label
 from ..exceptions import (
     ChoiceError,
     GainError,
     InvalidInputError,
+    NonFiniteError,
     OpfricError,
     OpfricWarning,
     ShapeError,
@@ -99,9 +100,9 @@ GainValue = float | tuple[float, ...] | Matrix
 def _frozen(name: str, value: ArrayLike) -> GainValue:
     """``value`` as a float, a tuple or a tuple of tuples (hashable, JSON-able, finite)."""
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, (), f"numbers ({exc})") from None
+        arr = real_array(name, value, "numbers: a scalar, a vector or a matrix")
+    except NonFiniteError:  # an integer past float's range
+        raise GainError(name, value, "finite") from None
     if arr.ndim > 2 or arr.size == 0:
         raise ShapeError(name, arr.shape, "a scalar, a vector or a matrix")
     if not np.all(np.isfinite(arr)):

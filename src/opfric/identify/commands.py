@@ -13,13 +13,13 @@ samples it finished).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
 import numpy as np
 
 from .._files import atomic_path, check_output_path
+from .._json import json_text
 from ..exceptions import IdentificationError, SimulationError, SimulationInterruptedError
 
 __all__ = [
@@ -131,7 +131,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         plt.close(figure)
         print(f"wrote {args.plot}", file=text)
     if args.json:
-        print(json.dumps(fit.as_dict()))
+        print(json_text(fit.as_dict()))
     return EXIT_OK
 
 
