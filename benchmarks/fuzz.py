@@ -1331,9 +1331,14 @@ def chk_design(design: Any) -> Any:
     report = design.report()
     if "Design for" not in report or not isinstance(report, str):
         raise WrongResult("the report is not the design's")
-    from opfric._json import json_text
+    try:
+        from opfric._json import json_text  # what opfric design --json prints
+    except ImportError:  # an opfric before its strict JSON printed json.dumps(as_dict())
 
-    json.loads(json_text(design.as_dict()))  # what opfric design --json prints: strict JSON
+        def json_text(data: Any) -> str:
+            return json.dumps(data, allow_nan=False)
+
+    json.loads(json_text(design.as_dict()))  # strict JSON: no NaN, no Infinity
     return {"report": report, "k0": design.k0}
 
 
@@ -2844,7 +2849,7 @@ def _one_is_all(arg: Arg) -> Arg:
 POSTURES = opts("""
     + pel_posture()
     + pel_posture(limit_gain=100.0, limit_margin=0.1)
-    - pel_posture(limit_gain=100.0, limit_margin=2.0)
+    - pel_posture(limit_gain=100.0, limit_margin=4.0)
     - None
     - 'posture'
     - Posture(ur5.neutral(), kp=1, kv=1)
@@ -2886,7 +2891,8 @@ def fam_redundancy(g: Gen) -> Call:
         if task.valid is False and posture.code == "None":
             task = Arg(task.code, True)  # a square task without a posture: the plain law
         law = g.pick(("ResolvedAccelerationController", "TransposeJacobianController"))
-        kp, kv = g.gain(3 if "ur5" in task.code else 1), g.gain(3 if "ur5" in task.code else 2)
+        dim = 3 if "ur5" in task.code else 1 if "pel_x_task" in task.code else 2
+        kp, kv = g.gain(dim), g.gain(dim)
         if law == "TransposeJacobianController":
             kv = g.gain(6 if "ur5" in task.code else 2)
         backend = ", backend='numpy'" if law.startswith("Res") and g.chance(0.3) else ""
@@ -3011,7 +3017,7 @@ def fam_tracking(g: Gen) -> Call:
 
 DESIGN_TASKS = opts("""
     + pel_task()
-    - pel_x_task()
+    + pel_x_task()
     - None
     - pelican
     - 'task'
@@ -3056,8 +3062,6 @@ def fam_design(g: Gen) -> Call:
     k = g.r.random()
     if k < 0.35:
         task, friction = g.pick(DESIGN_TASKS), g.pick(DESIGN_FRICTIONS)
-        if task.code == "pel_x_task()" and g.chance(0.5):
-            task = Arg("pel_x_task()", None)  # a redundant task: designed or refused
         args, parts = [task, friction], [task.code, friction.code]
         for keyword, make, p in (
             ("dt", lambda: g.positive_scalar(5e-5, 6e-4), 0.8),

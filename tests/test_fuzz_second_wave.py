@@ -359,3 +359,31 @@ def test_a_one_joint_arm_has_a_jacobian_of_one_column(pelican: opfric.Robot) -> 
             arm, ctrl, friction=opfric.ViscousFriction(0.1), q0=q, duration=1.0, backend=backend
         )
         assert abs(traj.y[-1, 0] - (task.output(q)[0] + 0.01)) < 1e-4  # it converges
+
+
+# --- the command line ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--robot", "pelican", "--plot", ""],
+        ["simulate", "--robot", "pelican", "--out", " "],
+        ["design", "--robot", "pelican", "--out", ""],
+        ["identify", "--robot", "pelican", "--log", "log.csv", "--out", ""],
+        ["excite", "--robot", "pelican", "--out", ""],
+        ["study", "--robot", "pelican", "--plot", ""],
+        ["play", "run.npz", "--html", ""],
+        ["bench", "--json", ""],
+        ["reproduce", "--out", ""],
+    ],
+)
+def test_an_empty_output_path_is_a_usage_error(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before: --plot '' and --out '' were read as "not given": the run finished with
+    exit 0 and wrote nothing."""
+    from opfric.cli import main
+
+    assert main(argv) == 2
+    assert "is an empty path: give a file name" in capsys.readouterr().err

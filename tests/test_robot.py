@@ -286,6 +286,18 @@ def test_one_locked_joint_name_is_one_joint(pelican):
     assert robot.joint_names == ["shoulder"]
 
 
+def test_a_joint_locked_twice_is_refused(capsys):
+    """Before: accepted (a list), or the later value silently won (--lock j=a --lock j=b)."""
+    from opfric.cli import main
+
+    with pytest.raises(InvalidInputError, match=r"names 'elbow' more than once: name each"):
+        opfric.load_robot("pelican", locked_joints=["elbow", "elbow"])
+    argv = ["simulate", "--robot", "pelican", "--compensation", "none", "--lock", "elbow=0.1"]
+    argv += ["--lock", "elbow=0.2"]
+    assert main(argv) == 2
+    assert "--lock 'elbow' is given twice: lock each joint once" in capsys.readouterr().err
+
+
 def test_locked_joints_are_held_at_the_value_given(rng):
     """The reduced model's kinematics and inertia against the full model's, with the
     locked joints at their given (not neutral) positions."""

@@ -122,6 +122,17 @@ def flags(names: Mapping[str, str]) -> Iterator[None]:
         raise InvalidInputError(_with_flag(str(exc), name, names[name])) from exc
 
 
+def output_file(text: str) -> str:
+    """The ``type`` of every option naming a file (or folder) to write: an empty or blank
+    name is a usage error (exit 2) instead of an output silently not written."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is an empty path: give a file name (e.g. run.npz), or leave the "
+            "option out"
+        )
+    return text
+
+
 def check_output(path: str | Path, flag: str, *, what: str = "output") -> Path:
     """``path`` checked writable before a command starts its work (else an
     :class:`~opfric.exceptions.InvalidInputError` naming ``flag``)."""
@@ -174,11 +185,13 @@ def parse_locks(specs: Sequence[str] | None) -> dict[str, float | None]:
     the ``locked_joints`` of :func:`~opfric.load_robot`.
 
     Raises:
-        InvalidInputError: a VALUE that is not a number.
+        InvalidInputError: a VALUE that is not a number, a JOINT locked twice.
     """
     locks: dict[str, float | None] = {}
     for spec in specs or ():
         name, sep, value = spec.partition("=")
+        if name in locks:  # the later would silently win
+            raise InvalidInputError(f"--lock {name!r} is given twice: lock each joint once")
         try:
             locks[name] = float(value) if sep else None
         except ValueError:
@@ -564,7 +577,13 @@ def _register_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         "(table.txt), a summary figure and a tracking figure. Each run's files are "
         "written when it finishes: Ctrl-C keeps the finished runs (exit 130).",
     )
-    rep.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out/)")
+    rep.add_argument(
+        "--out",
+        default="out",
+        type=output_file,
+        metavar="DIR",
+        help="output folder (default: out/)",
+    )
     rep.add_argument("--sensor", choices=SENSORS, help="only this sensor (default: both)")
     rep.add_argument(
         "--json",
@@ -649,9 +668,12 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
     sim.add_argument("--dt", type=float, metavar="S", help="sampling period [s]")
     sim.add_argument("--sensor", choices=SENSORS, default="ideal", help="default: ideal")
     _add_sensor_options(sim)
-    sim.add_argument("--out", metavar="RUN.npz", help="save the trajectory (also if stopped)")
+    sim.add_argument(
+        "--out", type=output_file, metavar="RUN.npz", help="save the trajectory (also if stopped)"
+    )
     sim.add_argument(
         "--plot",
+        type=output_file,
         metavar="RUN.png",
         help="save a figure: outputs, |y_d - y| on a log scale, torques, observer error",
     )
@@ -661,14 +683,18 @@ def _register_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser])
 def _register_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     play = sub.add_parser("play", help="replay a saved run in meshcat, or as an HTML file")
     play.add_argument("file", metavar="RUN.npz", help="a trajectory written by opfric")
-    play.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML player")
+    play.add_argument(
+        "--html", type=output_file, metavar="OUT.html", help="write a self-contained HTML player"
+    )
     play.add_argument("--speed", type=float, default=1.0, help="playback rate (default 1)")
     play.set_defaults(handler=_cmd_play)
 
 
 def _register_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     bench = sub.add_parser("bench", help="time the control loop")
-    bench.add_argument("--json", metavar="OUT.json", help="also write the results as JSON")
+    bench.add_argument(
+        "--json", type=output_file, metavar="OUT.json", help="also write the results as JSON"
+    )
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
     bench.set_defaults(handler=_cmd_bench)
 

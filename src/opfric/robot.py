@@ -195,6 +195,7 @@ def _lock_spec(locked_joints: Any) -> dict[str, float | None]:
 
     Raises:
         WrongTypeError: not names, or a name that is not a string.
+        InvalidInputError: a name given twice.
         NonFiniteError: a position that is not a finite number.
     """
     if locked_joints is None:
@@ -224,6 +225,12 @@ def _lock_spec(locked_joints: Any) -> dict[str, float | None]:
     for item in names:
         if not isinstance(item, str):
             raise WrongTypeError("locked_joints", locked_joints, "list of joint names (str)")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InvalidInputError(
+            f"locked_joints {names} names {', '.join(map(repr, twice))} more than once: "
+            "name each joint to lock once"
+        )
     return dict.fromkeys(names)
 
 

@@ -108,7 +108,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "the arm's inertia over sampled configurations, its effort limits, its friction and "
         "the sample period; print what decided each number, and save them (--out).",
     )
-    from ..cli import add_robot_options
+    from ..cli import add_robot_options, output_file
 
     add_robot_options(parser)
     parser.add_argument(
@@ -139,5 +139,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--json", action="store_true", help="print the design as JSON (the report to stderr)"
     )
-    parser.add_argument("--out", metavar="GAINS.toml", help="write the gains file")
+    parser.add_argument(
+        "--out", type=output_file, metavar="GAINS.toml", help="write the gains file"
+    )
     parser.set_defaults(handler=_cmd_design)

@@ -34,6 +34,7 @@ from ..cli import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     add_robot_options,
+    output_file,
     parse_locks,
     robot_from_args,
 )
@@ -263,10 +264,13 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     study.add_argument(
         "--out",
         default=DEFAULT_OUT,
+        type=output_file,
         metavar="RESULTS.csv",
         help=f"results file, appended as runs finish and resumed (default {DEFAULT_OUT})",
     )
-    study.add_argument("--plot", metavar="OUT.png", help="the figure (default: --out with .png)")
+    study.add_argument(
+        "--plot", type=output_file, metavar="OUT.png", help="the figure (default: --out with .png)"
+    )
     study.add_argument(
         "--json", action="store_true", help="print the summary as JSON (the table to stderr)"
     )

@@ -204,7 +204,7 @@ def with_plant_friction_file(scenario: Any, robot: Any, args: argparse.Namespace
 
 def register(subparsers: Any) -> None:
     """Add ``excite`` and ``identify`` to the ``opfric`` command line."""
-    from ..cli import add_robot_options
+    from ..cli import add_robot_options, output_file
     from ..experiments.scenario import PLANT_FRICTIONS
     from .data import TORQUE_TIMINGS
     from .experiment import COUNTS_PER_REV, TORQUE_NOISE_FRACTION
@@ -227,9 +227,13 @@ def register(subparsers: Any) -> None:
         help="the plant's friction model, with the robot's data (default: its data's, Dahl)",
     )
     plant.add_argument("--friction-file", metavar="F.toml", help="the plant's friction, a file")
-    exc.add_argument("--out", required=True, metavar="LOG.csv", help="the log to write")
     exc.add_argument(
-        "--reference-out", metavar="REF.csv", help="also write the joint reference to play"
+        "--out", required=True, type=output_file, metavar="LOG.csv", help="the log to write"
+    )
+    exc.add_argument(
+        "--reference-out",
+        type=output_file,
+        metavar="REF.csv", help="also write the joint reference to play"
     )
     exc.add_argument(
         "--centre", nargs="+", type=float, metavar="Q", help="angles to move around [rad]"
@@ -268,13 +272,17 @@ def register(subparsers: Any) -> None:
     add_robot_options(ide)
     ide.add_argument("--log", required=True, metavar="LOG.csv", help="the log (CSV or .npz)")
     ide.add_argument("--model", choices=list(FIT_MODELS), default="dahl", help="default: dahl")
-    ide.add_argument("--out", metavar="FRICTION.toml", help="write the friction file")
+    ide.add_argument(
+        "--out", type=output_file, metavar="FRICTION.toml", help="write the friction file"
+    )
     ide.add_argument(
         "--json",
         action="store_true",
         help="print one JSON object on stdout (the table goes to stderr)",
     )
-    ide.add_argument("--plot", metavar="FIT.png", help="figure of measured vs fitted friction")
+    ide.add_argument(
+        "--plot", type=output_file, metavar="FIT.png", help="figure of measured vs fitted friction"
+    )
     ide.add_argument(
         "--torque-timing",
         choices=TORQUE_TIMINGS,
