@@ -2888,8 +2888,8 @@ def fam_redundancy(g: Gen) -> Call:
             posture = Arg(f"Posture(ur5_q0, kp={g.pick(('10', '[1, 2, 3, 4, 5, 6]'))}, kv=6)", True)
         elif "ur5" in task.code and "ur5" in posture.code:
             posture = Arg(posture.code, True)
-        if task.valid is False and posture.code == "None":
-            task = Arg(task.code, True)  # a square task without a posture: the plain law
+        if task.valid is False and posture.code == "None":  # a square task, no posture:
+            task, posture = Arg(task.code, True), Arg("None", True)  # the plain law
         law = g.pick(("ResolvedAccelerationController", "TransposeJacobianController"))
         dim = 3 if "ur5" in task.code else 1 if "pel_x_task" in task.code else 2
         kp, kv = g.gain(dim), g.gain(dim)
@@ -3275,6 +3275,7 @@ def fam_joint_space(g: Gen) -> Call:
         angles = _matrix(g.r.normal(size=(n, 2)))
         rates = _matrix(g.r.normal(size=(n, 2)))
         fields = {"t": Arg(t, True), "angles": Arg(angles, True), "rates": Arg(rates, True)}
+        valid = {"t": t, "angles": angles, "rates": rates}
         for _ in range(int(g.r.integers(0, 3))):
             name = g.pick(("t", "angles", "rates", "accelerations", "joint_names"))
             if name == "joint_names":
@@ -3287,7 +3288,7 @@ def fam_joint_space(g: Gen) -> Call:
                     - 3
                 """))  # fmt: skip
                 continue
-            base = f"np.array({fields.get(name, Arg(rates, True)).code})"
+            base = f"np.array({valid.get(name, rates)})"  # of a valid field, not a junk one
             fields[name] = g.pick((
                 g.junk(optional=name == "accelerations"),
                 Arg(f"{base}[:-1]", False),
@@ -3452,7 +3453,7 @@ def fam_study(g: Gen) -> Call:
                 - {'sigma0': [10.0, 5.0]}
                 - {'sigma0': [-1.0, 5.0], 'fc': [0.1, 0.05], 'fv': [0.01, 0.01]}
                 - {'sigma0': [10.0], 'fc': [0.1], 'fv': [0.01]}
-                - {'sigma0': [nan, 5.0], 'fc': [0.1, 0.05], 'fv': [0.01, 0.01]}
+                + {'sigma0': [nan, 5.0], 'fc': [0.1, 0.05], 'fv': [0.01, 0.01]}
                 - 'stderr'
                 - [1, 2]
             """)) if g.chance(0.5) else Arg("None", True)  # fmt: skip

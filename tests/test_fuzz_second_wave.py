@@ -295,6 +295,19 @@ def test_study_spec_fields_of_the_wrong_kind() -> None:
         StudySpec().with_friction(None)  # type: ignore[arg-type]
 
 
+def test_study_gains_are_checked_where_they_are_made() -> None:
+    """Before: StudyGains(dt=nan) was accepted, and the spec failed later in json.dumps."""
+    from opfric.experiments.study import StudyGains
+
+    with pytest.raises(GainError, match="dt must be a positive number"):
+        StudyGains(dt=float("nan"))
+    with pytest.raises(GainError, match=r"kp must be finite; got \[inf\]"):
+        StudyGains(kp=[float("inf")])  # type: ignore[arg-type]
+    gains = StudyGains(kp=np.array([1.0, 2.0]), k0=3)  # type: ignore[arg-type]
+    assert gains.kp == (1.0, 2.0) and gains.k0 == 3.0  # hashable, JSON-able
+    assert StudySpec().with_gains(kv=[[1, 0], [0, 2]]).gains.kv == ((1.0, 0.0), (0.0, 2.0))
+
+
 def test_draw_scales_checks_its_arguments() -> None:
     with pytest.raises(GainError, match="runs must be an integer >= 0; got -3"):
         draw_scales(3, runs=-3, spread=0.1, seed=0)

@@ -146,12 +146,24 @@ class StudyGains:
         kv: Kv [1/s]: a scalar, a diagonal or a matrix.
         k0: the observer gain K0 [s], a scalar or one per joint.
         dt: the sample period [s].
+
+    Raises:
+        ShapeError, GainError: a gain that is not a finite scalar, vector or matrix of
+            numbers; ``dt`` not a positive number.
     """
 
     kp: GainValue | None = None
     kv: GainValue | None = None
     k0: GainValue | None = None
     dt: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv", "k0"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _frozen(name, value))
+        if self.dt is not None:
+            object.__setattr__(self, "dt", positive_scalar("dt", self.dt))
 
 
 @dataclass(frozen=True)
@@ -315,12 +327,7 @@ class StudySpec:
         dt: float | None = None,
     ) -> StudySpec:
         """This spec with the controllers' gains (those not given: the arm's data file)."""
-        gains = StudyGains(
-            kp=None if kp is None else _frozen("kp", kp),
-            kv=None if kv is None else _frozen("kv", kv),
-            k0=None if k0 is None else _frozen("k0", k0),
-            dt=None if dt is None else positive_scalar("dt", dt),
-        )
+        gains = StudyGains(kp=kp, kv=kv, k0=k0, dt=dt)  # type: ignore[arg-type]  # frozen there
         return dataclasses.replace(self, gains=gains)
 
     # --- identity ------------------------------------------------------------------------
