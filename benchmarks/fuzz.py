@@ -2432,6 +2432,8 @@ def fam_compensation(g: Gen) -> Call:
     z = g.vector(2, -1e-3, 1e-3, scalar_ok=False, optional=True)
     if "Observer" not in comp and "obs" not in comp:  # no state: a (2,) estimate is wrong
         z = Arg(z.code, None if z.valid is not True else z.code == "None" or None)
+    if comp == "NoCompensation()":  # of any number of joints: any length of v
+        v = Arg(v.code, v.valid or None)
     return _call("compensation", f"{comp}.reset({v.code}, {z.code})", v, z)
 
 
@@ -3533,12 +3535,14 @@ CLI_LAWS = ("none", "viscous", "coulomb", "dahl", "lugre")
 NUMBER_JUNK = ("nan", "inf", "-inf", "-1", "0", "abc", "1e400", "", "1e-300", "--", "0x10")
 
 
-def _cli_number(g: Gen, lo: float, hi: float) -> tuple[str, bool | None]:
-    """A number flag's text: mostly in range (valid), else junk (invalid or not judged)."""
+def _cli_number(g: Gen, lo: float, hi: float, *, signed: bool = False) -> tuple[str, bool | None]:
+    """A number flag's text: mostly in range (valid), else junk (invalid or not judged;
+    ``signed``: a number of any sign such as an angle, for which 0 and -1 are numbers)."""
     if g.chance(0.6):
         return _num(math.exp(g.r.uniform(math.log(lo), math.log(hi)))), True
     text = g.pick(NUMBER_JUNK)
-    return text, None if text in ("1e-300",) else False
+    numbers = ("1e-300", "0", "-1") if signed else ("1e-300",)
+    return text, None if text in numbers else False
 
 
 def _both(a: bool | None, b: bool | None) -> bool | None:
@@ -3549,12 +3553,12 @@ def _both(a: bool | None, b: bool | None) -> bool | None:
 
 
 def _cli_tokens(
-    g: Gen, flag: str, count: int, lo: float, hi: float
+    g: Gen, flag: str, count: int, lo: float, hi: float, *, signed: bool = False
 ) -> tuple[list[str], bool | None]:
     values: list[str] = []
     valid: bool | None = True
     for _ in range(count):
-        text, ok = _cli_number(g, lo, hi)
+        text, ok = _cli_number(g, lo, hi, signed=signed)
         values.append(text)
         valid = _both(valid, ok)
     return [flag, *values], valid
@@ -3603,7 +3607,7 @@ def _argv_simulate(g: Gen) -> tuple[list[str], bool | None]:
             tokens, ok = _cli_tokens(g, flag, dim if g.chance(0.8) else dim + 1, 0.05, 0.3)
             ok = None if ok else ok  # reachable or not
         elif flag == "--q0":
-            tokens, ok = _cli_tokens(g, flag, nv if g.chance(0.8) else 1, 0.1, 1.0)
+            tokens, ok = _cli_tokens(g, flag, nv if g.chance(0.8) else 1, 0.1, 1.0, signed=True)
             ok = None if ok else ok
         elif flag in ("--kp", "--kv"):
             tokens, ok = _cli_tokens(g, flag, g.pick((1, dim)), 1.0, 60.0)

@@ -19,6 +19,7 @@ from opfric.control.redundancy import (
 )
 from opfric.design import default_design, load_gains
 from opfric.exceptions import (
+    ChoiceError,
     FixedFrameError,
     FrictionFileError,
     FrictionLogError,
@@ -222,6 +223,9 @@ def test_identify_friction_window_must_be_an_integer(pelican: opfric.Robot) -> N
     log = opfric.FrictionLog(t, q, tau, pelican.joint_names)
     with pytest.raises(GainError, match=r"window must be an integer >= 1; got PosixPath"):
         opfric.identify_friction(pelican, log, window=Path("x"))  # type: ignore[arg-type]
+    timing = np.zeros((2, 2))  # was numpy's "truth value of an array is ambiguous"
+    with pytest.raises(ChoiceError, match=r"(?s)torque timing array.*choices: 'held', 'sampled'"):
+        opfric.identify_friction(pelican, log, torque_timing=timing)  # type: ignore[arg-type]
 
 
 def test_an_excitation_too_long_to_sample_is_refused(pelican: opfric.Robot) -> None:

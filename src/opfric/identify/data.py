@@ -168,7 +168,7 @@ def prepare(
             the log is too short for the filter.
         ChoiceError: unknown ``torque_timing``.
     """
-    if torque_timing not in TORQUE_TIMINGS:
+    if not isinstance(torque_timing, str) or torque_timing not in TORQUE_TIMINGS:
         raise ChoiceError("torque timing", torque_timing, TORQUE_TIMINGS)
     cols = log.columns(robot.joint_names)
     uniform = log.uniform()
