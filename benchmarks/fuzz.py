@@ -3598,6 +3598,7 @@ def _argv_simulate(g: Gen) -> tuple[list[str], bool | None]:
     if argv[-1] == duration and ok is not True:
         valid = False if ok is False else None
     dim, nv = (2, 2) if robot.code == "pelican" else (6, 6) if robot.code == "ur5" else (3, 3)
+    judged: dict[str, bool | None] = {}
     for _ in range(int(g.r.integers(0, 4))):
         flag = g.pick(("--target", "--start", "--q0", "--kp", "--kv", "--k0", "--dt",
                        "--move-time", "--sensor", "--cutoff", "--velocity", "--friction",
@@ -3650,6 +3651,8 @@ def _argv_simulate(g: Gen) -> tuple[list[str], bool | None]:
         else:
             tokens, ok = [flag], False
         argv += tokens
+        judged[flag] = _both(judged[flag], ok) if flag == "--lock" and flag in judged else ok
+    for ok in judged.values():  # a flag given twice: the last one counts (argparse)
         valid = _both(valid, ok)
     return argv, valid
 
@@ -3657,6 +3660,7 @@ def _argv_simulate(g: Gen) -> tuple[list[str], bool | None]:
 def _argv_design(g: Gen) -> tuple[list[str], bool | None]:
     argv = ["design", "--robot", "pelican", "--dt", "5e-4"]
     valid: bool | None = True
+    judged: dict[str, bool | None] = {}
     for _ in range(int(g.r.integers(0, 4))):
         flag = g.pick((
             "--task", "--friction-file", "--dt", "--move", "--bandwidth", "--damping",
@@ -3688,6 +3692,8 @@ def _argv_design(g: Gen) -> tuple[list[str], bool | None]:
         else:
             tokens, ok = [flag, g.pick(("tip", "nope", "universe", "elbow"))], None
         argv += tokens
+        judged[flag] = _both(judged[flag], ok) if flag == "--lock" and flag in judged else ok
+    for ok in judged.values():  # a flag given twice: the last one counts (argparse)
         valid = _both(valid, ok)
     return argv, valid
 
@@ -3696,6 +3702,7 @@ def _argv_identify(g: Gen) -> tuple[list[str], bool | None]:
     kind = g.pick((*LOG_KINDS, "empty", "garbage", "npz"))
     argv = ["identify", "--robot", "pelican", "--log", f"{{log:{kind}}}"]
     valid: bool | None = LOG_VALID.get(kind, kind == "npz") and None
+    judged: dict[str, bool | None] = {}
     for _ in range(int(g.r.integers(0, 3))):
         flag = g.pick(("--model", "--out", "--json", "--plot", "--torque-timing", "--window",
                        "--robot", "--lock"))  # fmt: skip
@@ -3718,6 +3725,8 @@ def _argv_identify(g: Gen) -> tuple[list[str], bool | None]:
         else:
             tokens, ok = [flag, g.pick(("elbow", "nope"))], None
         argv += tokens
+        judged[flag] = _both(judged[flag], ok) if flag == "--lock" and flag in judged else ok
+    for ok in judged.values():  # a flag given twice: the last one counts (argparse)
         valid = _both(valid, ok)
     return argv, valid
 

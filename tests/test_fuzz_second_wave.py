@@ -109,6 +109,11 @@ def test_weighted_values_past_float_range_are_refused() -> None:
         weighted_inverse(J, M)
     with pytest.raises(InvalidInputError, match=r"M of shape \(6, 6\) is singular"):
         weighted_inverse(J[:, :6] * 1e-150, np.zeros((6, 6)))
+    u, r, u0 = np.zeros(6), np.ones(3), np.zeros(6)  # the control step's functions too
+    with pytest.raises(InvalidInputError, match=r"J M\^-1 J' overflows float64"):
+        resolve_acceleration(J, M, r, u0, u)
+    with pytest.raises(InvalidInputError, match=r"M of shape \(6, 6\) is singular"):
+        null_space_torque(J * 1e-150, np.zeros((6, 6)), u0, u)
 
 
 def test_posture_and_study_gains_past_float_range_are_refused(ur5: opfric.Robot) -> None:
@@ -313,7 +318,7 @@ def test_study_gains_are_checked_where_they_are_made() -> None:
 
 
 def test_draw_scales_checks_its_arguments() -> None:
-    with pytest.raises(GainError, match="runs must be an integer >= 0; got -3"):
+    with pytest.raises(GainError, match=r"runs must be an integer in \[0, 11111111\]; got -3"):
         draw_scales(3, runs=-3, spread=0.1, seed=0)
     with pytest.raises(GainError, match=r"seed must be an integer >= 0; got 2\.5"):
         draw_scales(3, runs=1, spread=0.1, seed=2.5)  # type: ignore[arg-type]
@@ -321,6 +326,10 @@ def test_draw_scales_checks_its_arguments() -> None:
         draw_scales(2, runs=1, spread=-1.0, seed=0)
     with pytest.raises(ShapeError, match="spread"):
         draw_scales(2, runs=1, spread=[[1.0], [1.0, 2.0]], seed=0)
+    with pytest.raises(GainError, match=r"nv must be an integer in \[1, 200\]"):
+        draw_scales(10**30, runs=2, spread=0.3, seed=None)  # was numpy's "dimension exceeded"
+    with pytest.raises(GainError, match=r"runs must be an integer in \[0, 16666666\]"):
+        draw_scales(2, runs=10**12, spread=0.3, seed=None)  # 6e12 draws: a MemoryError
     a, b = draw_scales(2, runs=3, spread=0.2, seed=5), draw_scales(2, runs=4, spread=0.2, seed=5)
     np.testing.assert_array_equal(a, b[:3])  # the first runs of a longer study
 

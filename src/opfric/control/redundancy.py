@@ -118,14 +118,9 @@ def weighted_singular_values(J: FloatArray, M: FloatArray) -> FloatArray:
         try:
             A = J @ np.linalg.solve(M, J.T)
         except np.linalg.LinAlgError:
-            raise InvalidInputError(
-                f"M of shape {M.shape} is singular: a mass matrix is positive definite"
-            ) from None
+            raise _unusable(J, M) from None
     if not np.all(np.isfinite(A)):
-        raise InvalidInputError(
-            f"J M^-1 J' overflows float64 (|J| up to {np.abs(J).max():.3g}, |M| up to "
-            f"{np.abs(M).max():.3g}): give the Jacobian and mass matrix of an arm, in SI units"
-        )
+        raise _unusable(J, M)
     eig = np.linalg.eigvalsh(0.5 * (A + A.T))
     result: FloatArray = np.sqrt(np.clip(eig[::-1], 0.0, None))
     return result
@@ -191,13 +186,32 @@ def weighted_inverse(
     return WeightedInverse(inverse, projector, float(sigma[-1]), float(sigma[0]), lam2)
 
 
+def _unusable(J: FloatArray, M: FloatArray) -> InvalidInputError:
+    """The error for a singular ``M`` or a ``J M^-1 J'`` past float64's range."""
+    with np.errstate(all="ignore"):
+        finite = bool(np.all(np.isfinite(np.linalg.cond(M)))) if M.size else False
+    if not finite:
+        return InvalidInputError(
+            f"M of shape {M.shape} is singular: a mass matrix is positive definite"
+        )
+    return InvalidInputError(
+        f"J M^-1 J' overflows float64 (|J| up to {np.abs(J).max():.3g}, |M| up to "
+        f"{np.abs(M).max():.3g}): give the Jacobian and mass matrix of an arm, in SI units"
+    )
+
+
 def _factor(
     J: FloatArray, M: FloatArray, threshold: float, max_damping: float
 ) -> tuple[FloatArray, FloatArray, float]:
-    """``X = M^-1 J'`` (n, m), ``A + lambda^2 I`` (m, m) and ``lambda^2``."""
-    X = np.asarray(np.linalg.solve(M, J.T), dtype=np.float64)
-    A: FloatArray = J @ X
-    eig = np.linalg.eigvalsh(A)
+    """``X = M^-1 J'`` (n, m), ``A + lambda^2 I`` (m, m) and ``lambda^2``; a singular
+    ``M`` or an ``A`` past float64's range fails in a LAPACK routine and is reported as
+    an :class:`InvalidInputError` (nothing is checked on the way: the control step's path)."""
+    try:
+        X = np.asarray(np.linalg.solve(M, J.T), dtype=np.float64)
+        A: FloatArray = J @ X
+        eig = np.linalg.eigvalsh(A)
+    except np.linalg.LinAlgError:
+        raise _unusable(J, M) from None
     sigma_min = float(np.sqrt(max(eig[0], 0.0)))
     sigma_max = float(np.sqrt(max(eig[-1], 0.0)))
     if sigma_max == 0.0:  # J = 0: no task direction, J# = 0 (the damped limit); u = u_0
@@ -233,6 +247,9 @@ def resolve_acceleration(
         out: the result ``u`` [rad/s^2], (n,).
         threshold: see :func:`damping`.
         max_damping: see :func:`damping`.
+
+    Raises:
+        InvalidInputError: a singular ``M``, or ``J M^-1 J'`` past float64's range.
     """
     X, A, lam2 = _factor(J, M, threshold, max_damping)
     w = np.linalg.solve(A, task_acceleration - J @ posture_acceleration)
@@ -262,6 +279,9 @@ def null_space_torque(
         out: the result [N m], (n,).
         threshold: see :func:`damping`.
         max_damping: see :func:`damping`.
+
+    Raises:
+        InvalidInputError: a singular ``M``, or ``J M^-1 J'`` past float64's range.
     """
     X, A, lam2 = _factor(J, M, threshold, max_damping)
     w = np.linalg.solve(A, X.T @ torque)

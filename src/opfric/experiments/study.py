@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import __version__
+from .._urdf import MAX_JOINTS
 from .._validation import FloatArray, integer, positive_scalar, real_array
 from ..control.registry import compensation_label
 from ..exceptions import (
@@ -364,6 +365,10 @@ def _standard_errors(name: str, value: ArrayLike, size: int) -> FloatArray:
 # --- the draws and one simulation -----------------------------------------------------
 
 
+#: the most factors :func:`draw_scales` draws at once (``runs * 3 * nv``; 800 MB of float64)
+MAX_DRAWS = 100_000_000
+
+
 def draw_scales(nv: int, *, runs: int, spread: float | ArrayLike, seed: int | None) -> FloatArray:
     """The multiplicative factors of the study, shape (runs, 3, nv): sigma0, fc, fv.
 
@@ -377,12 +382,13 @@ def draw_scales(nv: int, *, runs: int, spread: float | ArrayLike, seed: int | No
         seed: the generator's seed (a non-negative integer; ``None``: fresh entropy).
 
     Raises:
-        GainError: ``nv``, ``runs`` or ``seed`` not an integer in range, ``spread``
-            negative or not finite.
+        GainError: ``nv``, ``runs`` or ``seed`` not an integer in range (``nv`` at most
+            the joints opfric loads, ``runs * 3 * nv`` at most :data:`MAX_DRAWS`),
+            ``spread`` negative or not finite.
         ShapeError: ``spread`` neither a scalar nor (3, nv).
     """
-    nv = integer("nv", nv, minimum=1)
-    runs = integer("runs", runs, minimum=0)
+    nv = integer("nv", nv, minimum=1, maximum=MAX_JOINTS)
+    runs = integer("runs", runs, minimum=0, maximum=MAX_DRAWS // (3 * nv))
     if seed is not None:
         seed = integer("seed", seed, minimum=0)
     spreads = np.asarray(_frozen("spread", spread), dtype=float)
