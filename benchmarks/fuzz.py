@@ -1980,7 +1980,7 @@ class Gen:
             return Arg(repr(self.pick(valid)), True)
         if k < 0.7:
             v = self.pick(valid)
-            return Arg(repr(self.pick((v.upper(), v + " ", v[::-1] + "x", "", "none"))), False)
+            return Arg(repr(self.pick((v.upper(), v + " ", v[::-1] + "#", "", "none"))), False)
         if k < 0.75:
             return Arg(repr(list(self.pick(valid))), False)
         return self.junk(optional=optional)
@@ -2106,8 +2106,9 @@ def fam_load(g: Gen) -> Call:
             arg = g.pick(table)
             args.append(arg)
             parts.append(f"{keyword}={arg.code}")
-            if keyword == "locked_joints" and "floating" in target.code and "'j1'" in arg.code:
-                args[0] = Arg(target.code, None)  # the floating joint locked: a fixed base
+            base = "floating" in target.code or "planar" in target.code
+            if keyword == "locked_joints" and base and "'j1'" in arg.code:
+                args[0] = Arg(target.code, None)  # the floating/planar joint locked: a fixed base
     return _call("load", f"use_load({', '.join(parts)})", *args)
 
 
@@ -3605,7 +3606,8 @@ def _argv_simulate(g: Gen) -> tuple[list[str], bool | None]:
                        "--friction-file", "--plant-friction-file", "--gains-file", "--out",
                        "--plot", "--tip", "--lock", "--bogus", "--duration"))  # fmt: skip
         if flag in ("--target", "--start"):
-            tokens, ok = _cli_tokens(g, flag, dim if g.chance(0.8) else dim + 1, 0.05, 0.3)
+            count = dim if g.chance(0.8) else dim + 1
+            tokens, ok = _cli_tokens(g, flag, count, 0.05, 0.3, signed=True)
             ok = None if ok else ok  # reachable or not
         elif flag == "--q0":
             tokens, ok = _cli_tokens(g, flag, nv if g.chance(0.8) else 1, 0.1, 1.0, signed=True)

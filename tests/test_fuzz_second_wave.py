@@ -413,3 +413,16 @@ def test_an_empty_output_path_is_a_usage_error(
 
     assert main(argv) == 2
     assert "is an empty path: give a file name" in capsys.readouterr().err
+
+
+def test_excite_refuses_a_negative_seed_before_it_runs(tmp_path: Path) -> None:
+    """Before: numpy's ValueError after the whole simulated experiment had run."""
+    from opfric.cli import main
+    from opfric.identify.experiment import record_excitation
+
+    pelican = opfric.load_robot("pelican")
+    with pytest.raises(GainError, match="seed must be an integer >= 0; got -1"):
+        record_excitation(pelican, plant(), seed=-1)
+    argv = ["excite", "--robot", "pelican", "--out", str(tmp_path / "x.csv"), "--seed", "-1"]
+    assert main(argv) == 2
+    assert not (tmp_path / "x.csv").exists()

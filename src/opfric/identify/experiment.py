@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector, positive_scalar
+from .._validation import FloatArray, as_vector, integer, positive_scalar
 from ..control import DahlObserver, observer_gains_for_rate
 from ..control.joint_space import JointReference, JointSpaceController
 from ..exceptions import GainError, SimulationError
@@ -130,11 +130,14 @@ def record_excitation(
             it gives them).
 
     Raises:
+        GainError: ``dt`` or ``counts_per_rev`` not a positive number, ``seed`` not an
+            integer >= 0.
         SimulationError: the run stopped early; ``error.trajectory`` has its samples and
             ``error.recording`` the log of those samples.
     """
     dt = positive_scalar("dt", dt)
     counts = positive_scalar("counts_per_rev", counts_per_rev)
+    seed = integer("seed", seed, minimum=0)  # before the run, not after it
     noise = _torque_noise(robot, torque_noise)
     reference = excitation_reference(robot, design, centre=centre, dt=dt)
     guess = guess if guess is not None else defaults.default_friction(robot)
