@@ -27,9 +27,13 @@ calls. Each call ends as one of:
 The worker's address space is limited (``--memory-gib``), so that a runaway allocation
 is a ``MemoryError`` (a foreign exception) instead of the machine's out-of-memory killer.
 
-``fuzz_before.json`` and ``fuzz_after.json`` beside this script are the summaries of
-``--calls 20000 --seed 0`` with this script, on main at 2290d92 (before the input checks of
-issue 10) and on the branch that adds them, rebased on main at f78b4e2.
+The summaries of ``--calls 20000 --seed 0`` beside this script: ``fuzz_before.json``,
+the first round (the API of then, with the script of then, on main at 2290d92, before the
+input checks of issue 10); ``fuzz_new_api_before.json``, the second round's families
+(references, redundancy, tracking, design, identification, joint space, studies, the
+command line, the metrics) added, this script run against main at 32ce01b;
+``fuzz_after.json``, this script on the branch that fixes what that run found, rebased on
+main at 32ce01b.
 """
 
 from __future__ import annotations
