@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -36,6 +37,15 @@ def fuzz() -> ModuleType:
     return module
 
 
+def _assert_only_opfric_errors(summary: dict[str, Any], *, refused: int) -> None:
+    """No failure of any kind, and the calls ran: many valid, many refused as they should."""
+    counts = summary["counts"]
+    found = {outcome: counts[outcome] for outcome in FAILURES if counts[outcome]}
+    assert not found, json.dumps(summary["failures"][:10], indent=1)
+    assert counts["ok"] > 30
+    assert counts["opfric_error"] > refused
+
+
 def test_the_fuzz_classifies_outcomes(fuzz):
     ns = {"opfric": opfric, "nan": float("nan")}
     assert fuzz.run_call("1 + 1", ns, invalid=False)["outcome"] == "ok"
@@ -53,13 +63,8 @@ def test_the_fuzz_is_seeded(fuzz):
 
 
 def test_fuzzed_calls_of_the_guarded_families_fail_only_with_opfric_errors(fuzz):
-    summary = fuzz.fuzz(300, 20261215, families=GUARDED, timeout=60.0, progress=False)
-    counts = summary["counts"]
-    found = {outcome: counts[outcome] for outcome in FAILURES if counts[outcome]}
-    assert not found, json.dumps(summary["failures"][:10], indent=1)
-    # the calls ran: many were valid, many were refused as they should be
-    assert counts["ok"] > 30
-    assert counts["opfric_error"] > 100
+    _assert_only_opfric_errors(fuzz.fuzz(300, 20261215, families=GUARDED, timeout=60.0,
+                                         progress=False), refused=100)  # fmt: skip
 
 
 def test_the_fuzz_tells_a_cli_refusal_from_a_cli_bug(fuzz):
@@ -76,9 +81,5 @@ def test_the_fuzz_tells_a_cli_refusal_from_a_cli_bug(fuzz):
 
 def test_fuzzed_calls_of_the_second_wave_fail_only_with_opfric_errors(fuzz):
     summary = fuzz.fuzz(200, 20261216, families=SECOND_WAVE, timeout=60.0, progress=False)
-    counts = summary["counts"]
-    found = {outcome: counts[outcome] for outcome in FAILURES if counts[outcome]}
-    assert not found, json.dumps(summary["failures"][:10], indent=1)
-    assert counts["ok"] > 30
-    assert counts["opfric_error"] > 60
+    _assert_only_opfric_errors(summary, refused=60)
     assert set(summary["by_family"]) == set(SECOND_WAVE)  # every family ran

@@ -117,20 +117,32 @@ def gain_matrix(name: str, value: Any, size: int) -> FloatArray:
     return arr.copy()
 
 
-def positive_scalar(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """A finite number > 0 (or >= 0 with ``allow_zero``): not a string, boolean or sequence."""
-    requirement = "a non-negative number" if allow_zero else "a positive number"
+def _scalar(name: str, value: Any, requirement: str) -> float:
+    """``value`` as one real number (maybe NaN or infinite); else a :class:`GainError`
+    naming ``requirement`` (a string, a boolean, an array, ...).
+
+    Raises:
+        GainError: not a real number, or an array.
+        NonFiniteError: an integer past float's range.
+    """
     if value is None or isinstance(value, _NOT_NUMBERS):
         raise GainError(name, value, requirement)
     try:
         arr = real_array(name, value, requirement)
     except (WrongTypeError, ShapeError):
         raise GainError(name, value, requirement) from None
-    except NonFiniteError:
-        raise GainError(name, value, f"{requirement} (finite)") from None
     if arr.ndim != 0:
         raise GainError(name, value, f"{requirement}, not an array")
-    x = float(arr)
+    return float(arr)
+
+
+def positive_scalar(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0 with ``allow_zero``): not a string, boolean or sequence."""
+    requirement = "a non-negative number" if allow_zero else "a positive number"
+    try:
+        x = _scalar(name, value, requirement)
+    except NonFiniteError:
+        raise GainError(name, value, f"{requirement} (finite)") from None
     if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         raise GainError(name, value, requirement)
     return x
@@ -144,17 +156,10 @@ def finite_scalar(name: str, value: Any, expected: str = "a finite number") -> f
         GainError: not a real number, or an array.
         NonFiniteError: NaN or an infinity.
     """
-    if value is None or isinstance(value, _NOT_NUMBERS):
-        raise GainError(name, value, expected)
-    try:
-        arr = real_array(name, value, expected)
-    except (WrongTypeError, ShapeError):
-        raise GainError(name, value, expected) from None
-    if arr.ndim != 0:
-        raise GainError(name, value, f"{expected}, not an array")
-    if not np.isfinite(float(arr)):
+    x = _scalar(name, value, expected)
+    if not np.isfinite(x):
         raise NonFiniteError(name, value)
-    return float(arr)
+    return x
 
 
 def integer(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> int:
