@@ -14,6 +14,7 @@ from opfric.exceptions import (
     GainError,
     InvalidInputError,
     JointLimitError,
+    JointLimitWarning,
     NonFiniteError,
     OpfricError,
     SaturationWarning,
@@ -119,7 +120,9 @@ def test_q0_outside_the_joint_limits_names_the_joint(case, pelican):
     assert (info.value.joint, info.value.value) == ("elbow", 3.5)
     assert info.value.upper == pytest.approx(np.pi)
     lower, upper = pelican.position_limits
-    assert _simulate(case, q0=[upper[0], 1.0]).status == "complete"  # on the limit is inside
+    with pytest.warns(JointLimitWarning, match=r"joint 'shoulder' reached its position limit"):
+        on_limit = _simulate(case, q0=[upper[0], 1.0])  # on the limit is inside: it runs
+    assert on_limit.status == "complete"
     with pytest.raises(JointLimitError, match=r"joint 'shoulder' at -3\.141593654, 1e-06 below"):
         _simulate(case, q0=[lower[0] - 1e-6, 1.0])
 
