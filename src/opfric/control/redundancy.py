@@ -62,7 +62,10 @@ POSTURE_LIMIT_GAIN = 100.0
 POSTURE_LIMIT_MARGIN = 0.2
 
 
-def damping_rule(sigma_min: float, sigma_max: float, threshold: float, max_damping: float) -> float:
+# numba compiles this function as it is (a mutmut trampoline would not compile): not mutated
+def damping_rule(
+    sigma_min: float, sigma_max: float, threshold: float, max_damping: float
+) -> float:  # pragma: no mutate block
     """:func:`damping` with positional arguments and scalar arithmetic only (the compiled
     forms of :mod:`opfric.control._redundancy_kernel` compile this function as it is)."""
     if sigma_max <= 0.0:
