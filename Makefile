@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench figures clean
+.PHONY: demo test lint bench figures mutation clean
 
 # The install says what it does while it does it: one line per step, then pip's own
 # lines (what it collects and installs). It runs once; later `make test` runs go
@@ -42,5 +42,20 @@ bench: $(STAMP)
 figures: $(STAMP)
 	$(BIN)/opfric reproduce --out docs/figures --no-data
 
+# Mutation testing (docs/mutation.md), not part of `make test` or CI: hours on 2 cores.
+# mutmut keeps its results in mutants/ and resumes where it stopped; `rm -rf mutants` starts
+# afresh. MUTANTS='opfric.friction.*' runs only the mutants whose names match.
+MUTATION_STAMP := $(VENV)/.mutation-installed
+MUTATION_JOBS ?= 2
+
+$(MUTATION_STAMP): $(STAMP)
+	@echo "make: installing mutmut (the 'mutation' extra) into $(VENV)/"
+	$(PIP) install $(PIP_SHOW) -e ".[mutation]"
+	@touch $(MUTATION_STAMP)
+
+mutation: $(MUTATION_STAMP)
+	nice -n 15 $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
+	$(BIN)/python benchmarks/mutation_report.py
+
 clean:
-	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) out mutants .pytest_cache .mypy_cache .ruff_cache

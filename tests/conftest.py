@@ -2,11 +2,27 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 import opfric
+import opfric._warnings
 from opfric import Robot
+
+# `make mutation` (docs/mutation.md): mutmut calls each mutated function through a
+# trampoline in its own package, a frame outside opfric that opfric's warn() would take for
+# the user's line. Under mutmut those frames count as opfric's, so that the tests of where a
+# warning points still hold.
+if "MUTANT_UNDER_TEST" in os.environ:
+    _TRAMPOLINE = os.path.join("mutmut", "mutation", "trampoline.py")
+    _inside_opfric = opfric._warnings._inside_package
+
+    def _inside_opfric_or_trampoline(filename: str) -> bool:
+        return _inside_opfric(filename) or filename.endswith(_TRAMPOLINE)
+
+    opfric._warnings._inside_package = _inside_opfric_or_trampoline
 
 
 @pytest.fixture(scope="session")
