@@ -268,7 +268,7 @@ def load_robot(
         RobotNotFoundError: the name is not bundled, not in example-robot-data, not a file;
             it lists the closest names, and the arms apart from other robots.
         URDFError: the file is missing, malformed, too large, or not physical (see
-            :mod:`opfric._urdf`).
+            :mod:`opfric._urdf`), or Pinocchio cannot remove the locked joints from it.
         FrameNotFoundError, JointNotFoundError: ``tip`` or a locked joint is not in the model.
         WrongTypeError: an argument of the wrong type.
     """
@@ -741,4 +741,9 @@ def _lock_joints(model: pin.Model, locks: Mapping[str, float | None]) -> pin.Mod
     """``model`` reduced by the joints of ``locks``, each held at its given position."""
     q_ref = _locked_configuration(model, locks)
     ids = [model.getJointId(name) for name in locks]
-    return pin.buildReducedModel(model, ids, q_ref)
+    try:
+        return pin.buildReducedModel(model, ids, q_ref)
+    except (ValueError, RuntimeError) as exc:  # e.g. z1: two frames of one name after locking
+        raise URDFError(
+            str(model.name), f"Pinocchio cannot lock the joints {sorted(locks)}: {exc}"
+        ) from None
