@@ -1,0 +1,177 @@
+"""Task behaviour that mutation testing (docs/mutation.md) found unchecked: the advice a
+task of the wrong size gives, and the roll-pitch-yaw hint of a failed inverse kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import opfric
+from opfric.exceptions import GainError, RedundantRobotError, RepresentationSingularityError
+from opfric.tasks import task_from_settings
+from opfric.tasks.position import motion_axes
+
+ROTVEC_ADVICE = (
+    "a representation singularity, not the arm's; use PoseTask(robot, "
+    "orientation='rotvec', reference=<the target's rotation>)"
+)
+
+
+def test_a_pose_task_on_three_joints_suggests_a_position_task():
+    z1 = opfric.load_robot(
+        "z1", tip="link06", locked_joints=["joint4", "joint5", "joint6", "jointGripper"]
+    )
+    assert z1.nv == 3
+    with pytest.raises(RedundantRobotError) as info:
+        opfric.PoseTask(z1)
+    assert str(info.value).endswith("take a position task, e.g. PositionTask(robot, axes='xyz')")
+
+
+@pytest.mark.parametrize("locked", [["joint5", "joint6"], ["joint6"]])
+def test_a_pose_task_on_four_or_five_joints_says_lock_down_to_three(locked):
+    z1 = opfric.load_robot("z1", tip="link06", locked_joints=[*locked, "jointGripper"])
+    assert z1.nv == 6 - len(locked)
+    with pytest.raises(RedundantRobotError) as info:
+        opfric.PoseTask(z1)
+    assert str(info.value).endswith("lock joints down to 3 for a PositionTask(robot, axes='xyz')")
+
+
+def test_a_six_joint_arm_asked_for_a_position_is_told_to_take_a_pose(ur5):
+    with pytest.raises(RedundantRobotError, match=r"take PoseTask\(robot\) for a 6-joint arm, "):
+        opfric.PositionTask(ur5, axes="xyz")
+
+
+@pytest.mark.parametrize("make", [opfric.PoseTask, lambda r, **kw: opfric.PositionTask(r, **kw)])
+def test_the_advice_names_the_axes_of_the_tasks_own_frame(pelican, make):
+    """The advice is about the frame the task was given: the Pelican's ``link1`` frame sits
+    on the shoulder axis and does not move in the tip's x-z plane."""
+    frame_axes = motion_axes(pelican, 2, frame_id=pelican.frame_id("link1"))
+    assert frame_axes != motion_axes(pelican, 2) == "xz"  # the test tells the frames apart
+    with pytest.raises(RedundantRobotError) as info:
+        make(pelican, frame="link1")
+    assert f"PositionTask(robot, axes={frame_axes!r})" in str(info.value)
+
+
+def _configuration_with_pitch_near_half_pi(robot: opfric.Robot) -> np.ndarray:
+    """A seeded configuration whose tip pitch has |cos(pitch)| < 0.05."""
+    rng = np.random.default_rng(7)
+    for _ in range(20_000):
+        q = robot.random_configuration(rng)
+        pitch = pin.rpy.matrixToRpy(robot.frame_terms(q).rotation)[1]
+        if abs(np.cos(pitch)) < 0.05:
+            return q
+    raise AssertionError("no configuration near pitch +-pi/2 found")
+
+
+def test_the_rpy_hint_names_the_pitch_nearer_to_half_pi(ur5):
+    """The hint of :meth:`PoseTask.inverse_kinematics_hint` looks at the target's pitch and
+    the last iterate's, and names the one nearer to +-pi/2 (where E(rpy) is singular)."""
+    task = opfric.PoseTask(ur5, orientation="rpy")
+    q_near = _configuration_with_pitch_near_half_pi(ur5)
+    pitch_near = pin.rpy.matrixToRpy(ur5.frame_terms(q_near).rotation)[1]
+    q_far = ur5.q_from_angles([0.3, -1.2, 1.1, 0.2, 0.4, 0.1])
+    far = task.output(q_far)
+    assert abs(np.cos(far[4])) > 0.5
+
+    # target far from the singularity, last iterate near it: the iterate's pitch is named
+    hint = task.inverse_kinematics_hint(far, q_near)
+    assert hint == (
+        f"pitch {pitch_near:.4f} rad is near +-pi/2, where roll-pitch-yaw angles are "
+        "singular: " + ROTVEC_ADVICE
+    )
+    # target near it, last iterate far: the target's pitch is named
+    near = far.copy()
+    near[4] = np.pi / 2 - 0.03
+    hint = task.inverse_kinematics_hint(near, q_far)
+    assert hint is not None
+    assert hint.startswith(f"pitch {near[4]:.4f} rad is near +-pi/2")
+    # both far: no hint (the usual advice of InverseKinematicsError stands)
+    assert task.inverse_kinematics_hint(far, q_far) is None
+    # rotation vectors have no such singularity
+    rotvec = opfric.PoseTask(ur5, orientation="rotvec")
+    assert rotvec.inverse_kinematics_hint(near, q_near) is None
+
+
+def test_the_log3_series_is_exact_to_float64_up_to_its_limit():
+    """Below 0.1 rad ``a(t)`` comes from its series, which is exact to float64 there: a
+    wrong sign or coefficient in its last term shows at t = 0.0999 (5e-15 relative)."""
+    from opfric.tasks.pose import _log3_coefficient
+
+    from .test_tasks import _log3_coefficient_exact
+
+    for t in (0.0999, 0.09):
+        a, _ = _log3_coefficient(t)
+        np.testing.assert_allclose(a, _log3_coefficient_exact(t)[0], rtol=1e-15)
+
+
+def test_log3_jacobian_dot_at_the_identity_is_half_the_rate_cross():
+    """At theta = 0, Jlog3 = I + [theta]x / 2 + a [theta]x^2 has the derivative
+    [theta_dot]x / 2 (a(0) = 1/12 multiplies terms that vanish there), a finite difference
+    agrees."""
+    from opfric.tasks.pose import _skew, log3_jacobian, log3_jacobian_dot
+
+    theta_dot = np.array([0.3, -0.7, 0.2])
+    expected = 0.5 * _skew(theta_dot)
+    np.testing.assert_allclose(log3_jacobian_dot(np.zeros(3), theta_dot), expected, atol=1e-15)
+    h = 1e-7
+    fd = (log3_jacobian(h * theta_dot) - log3_jacobian(-h * theta_dot)) / (2 * h)
+    np.testing.assert_allclose(expected, fd, atol=1e-8)
+
+
+def test_a_scaled_identity_is_not_a_rotation(ur5):
+    with pytest.raises(GainError, match="rotation matrix"):
+        opfric.PoseTask(ur5, orientation="rotvec", reference=0.9 * np.eye(3))
+
+
+def test_pose_task_defaults_and_its_own_frame(ur5, rng):
+    task = opfric.PoseTask(ur5)
+    assert task.settings()["max_condition"] == 1e4
+    assert task.frame == ur5.tip
+    wrist = opfric.PoseTask(ur5, frame="wrist_3_link")
+    assert wrist.frame == "wrist_3_link"
+    q = ur5.random_configuration(rng)
+    np.testing.assert_allclose(
+        wrist.output(q)[:3], ur5.frame_terms(q, None, ur5.frame_id("wrist_3_link")).position
+    )
+    assert not np.allclose(wrist.output(q)[:3], task.output(q)[:3])
+
+
+@pytest.mark.parametrize("orientation", ["rpy", "rotvec"])
+def test_a_state_without_velocity_has_no_jacobian_dot(ur5, rng, orientation):
+    task = opfric.PoseTask(ur5, orientation=orientation)
+    q = ur5.random_configuration(rng)
+    assert task.state(q).jacobian_dot is None
+    assert task.state(q, np.zeros(6)).jacobian_dot is not None
+
+
+def test_the_rotation_vector_is_singular_within_2_pi_over_max_condition_of_pi(ur5, rng):
+    """log3 is singular at |theta| = pi; the task refuses angles closer to pi than
+    ``2 pi / max_condition`` (where cond(Jlog3) passes max_condition)."""
+    q = ur5.random_configuration(rng)
+    R = ur5.frame_terms(q).rotation
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    margin = 2 * np.pi / 1e4  # [rad]
+    for gap, singular in ((0.75 * margin, True), (1.25 * margin, False)):
+        reference = R @ pin.exp3(axis * (np.pi - gap)).T  # R_ref' R = exp3((pi - gap) axis)
+        task = opfric.PoseTask(ur5, orientation="rotvec", reference=reference)
+        if singular:
+            with pytest.raises(RepresentationSingularityError):
+                task.output(q)
+        else:
+            assert np.linalg.norm(task.output(q)[3:]) == pytest.approx(np.pi - gap, abs=1e-9)
+
+
+@pytest.mark.parametrize("method", ["evaluate", "error"])
+def test_a_pose_task_with_its_own_maths_is_not_compiled(ur5, method):
+    def replaced(self, *args):
+        return getattr(opfric.PoseTask, method)(self, *args)
+
+    sub = type(f"Own{method.title()}", (opfric.PoseTask,), {method: replaced})
+    assert opfric.PoseTask(ur5).kernel_spec() is not None
+    assert sub(ur5).kernel_spec() is None
+
+
+def test_a_position_task_rebuilt_without_axes_takes_all_three(z1_3dof):
+    task = task_from_settings(z1_3dof, {"kind": "position"})
+    assert task.axes == "xyz"
