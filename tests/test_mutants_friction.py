@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from opfric.exceptions import GainError, ShapeError
 from opfric.friction import (
     DahlFriction,
     FrictionModel,
@@ -17,6 +18,7 @@ from opfric.friction import (
     ViscousCoulombFriction,
     ViscousFriction,
 )
+from opfric.friction.base import MAX_JOINTS, PARAMETER_MAX, PARAMETER_MIN
 
 SIGMA0 = np.array([1500.0, 200.0])  # [N m/rad]
 FC = np.array([1.5, 0.8])  # [N m]
@@ -76,3 +78,45 @@ def test_a_subclass_with_its_own_force_or_step_is_not_compiled(base, method):
     args = {ViscousFriction: (FV,), ViscousCoulombFriction: (FV, FC)}.get(base, (SIGMA0, FC, FV))
     assert base(*args).kernel_spec() is not None
     assert sub(*args).kernel_spec() is None
+
+
+def test_a_vector_of_another_length_is_named_against_n_joints():
+    with pytest.raises(ShapeError, match=r"a scalar or \(3,\) as n_joints"):
+        ViscousFriction([0.1, 0.2], n_joints=3)
+    with pytest.raises(ShapeError, match=r"a scalar or \(2,\) as sigma0"):
+        DahlFriction([1.0, 2.0], [1.0, 1.0, 1.0], 0.0)
+
+
+@pytest.mark.parametrize(
+    "bad", [[], [[1.0, 2.0], [3.0, 4.0]], [[1.0]]], ids=["empty", "2x2", "1x1"]
+)
+def test_a_parameter_is_a_scalar_or_a_non_empty_vector(bad):
+    with pytest.raises(ShapeError, match="a scalar or a non-empty 1-D vector"):
+        DahlFriction(bad, 1.0, 0.0)
+
+
+def test_the_parameter_range_includes_its_ends():
+    model = DahlFriction(PARAMETER_MAX, PARAMETER_MIN, PARAMETER_MAX)
+    assert model.sigma0[0] == PARAMETER_MAX
+    assert model.fc[0] == PARAMETER_MIN
+    with pytest.raises(GainError, match="at most"):
+        DahlFriction(PARAMETER_MAX * (1 + 1e-15), 1.0, 0.0)
+    with pytest.raises(GainError, match="at least"):
+        DahlFriction(1.0, PARAMETER_MIN * (1 - 1e-15), 0.0)
+
+
+def test_at_most_max_joints_joints():
+    assert ViscousFriction(np.ones(MAX_JOINTS)).n_joints == MAX_JOINTS
+    with pytest.raises(ShapeError, match=f"at most {MAX_JOINTS} joints"):
+        ViscousFriction(np.ones(MAX_JOINTS + 1))
+
+
+@pytest.mark.parametrize("kind", sorted(STEADY_MODELS))
+def test_a_friction_models_repr_rebuilds_it(kind):
+    model = STEADY_MODELS[kind]
+    names = {type(m).__name__: type(m) for m in STEADY_MODELS.values()}
+    rebuilt = eval(repr(model), names)
+    assert type(rebuilt) is type(model)
+    assert rebuilt.parameters.keys() == model.parameters.keys()
+    for name, value in model.parameters.items():
+        np.testing.assert_array_equal(rebuilt.parameters[name], value)

@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 import opfric
-from opfric.exceptions import GainError
+from opfric.exceptions import GainError, JointLimitError
+from opfric.sim._checks import LIMIT_TOLERANCE, MAX_SUBSTEPS, substep_count, within_joint_limits
+
+from .urdf_files import chain, write
 
 DT = 1e-3  # [s]
 
@@ -94,3 +97,38 @@ def test_a_continuous_joint_differences_the_short_way_round(kinova):
         _, v = sensor.measure(kinova.q_from_angles(angles), np.zeros(6))
         np.testing.assert_allclose(v[0], expected / DT, rtol=1e-4)
         np.testing.assert_allclose(v[1:], 0.0, atol=1e-9)
+
+
+def test_an_ideal_sensor_records_only_its_kind():
+    assert opfric.IdealSensor().settings() == {"sensor": "IdealSensor"}
+
+
+def test_substeps_run_from_1_to_max_substeps():
+    assert substep_count(1) == 1
+    assert substep_count(MAX_SUBSTEPS) == MAX_SUBSTEPS
+    with pytest.raises(GainError, match=f"a whole number from 1 to {MAX_SUBSTEPS}"):
+        substep_count(MAX_SUBSTEPS + 1)
+
+
+def test_joint_limits_are_checked_past_a_continuous_joint(kinova):
+    """Kinova joint 1 is continuous (no limit); joint 2, after it, has [0.82, 5.46] rad."""
+    angles = np.full(6, 1.0)
+    within_joint_limits(kinova, kinova.q_from_angles(angles), "q0")
+    angles[1] = 0.5
+    with pytest.raises(JointLimitError, match="j2s6s200_joint_2"):
+        within_joint_limits(kinova, kinova.q_from_angles(angles), "q0")
+
+
+def test_a_joint_limit_holds_up_to_its_tolerance(pelican):
+    lower, upper = pelican.position_limits
+    for x in (lower[0] - LIMIT_TOLERANCE, lower[0] - 0.5 * LIMIT_TOLERANCE):
+        within_joint_limits(pelican, np.array([x, 0.0]), "q0")
+    within_joint_limits(pelican, np.array([0.0, upper[1] + LIMIT_TOLERANCE]), "q0")
+    with pytest.raises(JointLimitError):
+        within_joint_limits(pelican, np.array([lower[0] - 2 * LIMIT_TOLERANCE, 0.0]), "q0")
+
+
+def test_a_joint_whose_urdf_gives_no_limit_takes_any_position(tmp_path):
+    free = chain(2).replace('lower="-3" upper="3"', 'lower="0" upper="0"')
+    robot = opfric.load_robot(write(tmp_path, free))
+    within_joint_limits(robot, np.array([2.5, -2.5]), "q0")

@@ -3,12 +3,20 @@ task of the wrong size gives, and the roll-pitch-yaw hint of a failed inverse ki
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import opfric
-from opfric.exceptions import GainError, RedundantRobotError, RepresentationSingularityError
+from opfric.exceptions import (
+    ChoiceError,
+    GainError,
+    InverseKinematicsError,
+    RedundantRobotError,
+    RepresentationSingularityError,
+)
 from opfric.tasks import task_from_settings
 from opfric.tasks.position import motion_axes
 
@@ -175,3 +183,86 @@ def test_a_pose_task_with_its_own_maths_is_not_compiled(ur5, method):
 def test_a_position_task_rebuilt_without_axes_takes_all_three(z1_3dof):
     task = task_from_settings(z1_3dof, {"kind": "position"})
     assert task.axes == "xyz"
+
+
+def _solve(task, target, q0, k):
+    """``(q, None)`` when inverse kinematics converges in ``k`` iterations, else
+    ``(None, the InverseKinematicsError)``."""
+    try:
+        return task.inverse_kinematics(target, q0, max_iterations=k), None
+    except InverseKinematicsError as exc:
+        return None, exc
+
+
+def test_inverse_kinematics_takes_one_newton_step_per_iteration(pelican):
+    """From the same start, ``max_iterations = k`` allows k damped Newton steps: the
+    residual falls step by step, the error reports the iterations spent, and the smallest
+    k that converges returns a configuration on the target."""
+    task = opfric.PositionTask(pelican, axes="xz")
+    q0 = np.array([0.3, 1.2])
+    target = task.output(np.array([-0.6, 0.9]))
+    residuals = [float(np.linalg.norm(target - task.output(q0)))]
+    for k in range(1, 40):
+        q, failure = _solve(task, target, q0, k)
+        if failure is None:
+            break
+        assert failure.iterations == k
+        assert failure.residual < residuals[-1]  # every iteration took a step that helped
+        residuals.append(failure.residual)
+    assert len(residuals) > 3  # the test needs several steps to mean anything
+    np.testing.assert_allclose(task.output(q), target, atol=1e-10)
+
+
+def test_inverse_kinematics_gives_up_once_no_step_helps(pelican):
+    """An unreachable target: the damping grows tenfold after each failed step and the
+    search stops past 1e8, long before the default 200 iterations."""
+    task = opfric.PositionTask(pelican, axes="xz")
+    with pytest.raises(InverseKinematicsError) as info:
+        task.inverse_kinematics([0.9, 0.0], [0.5, 1.0])
+    assert info.value.iterations < 200
+
+
+def test_inverse_kinematics_starts_from_neutral_without_a_guess(pelican):
+    task = opfric.PositionTask(pelican, axes="xz")
+    target = task.output(np.array([0.4, 1.0]))
+    q = task.inverse_kinematics(target)
+    np.testing.assert_allclose(q, task.inverse_kinematics(target, pelican.neutral()))
+    np.testing.assert_allclose(task.output(q), target, atol=1e-10)
+
+
+def test_inverse_kinematics_of_a_frame_other_than_the_tip(ur5):
+    wrist = opfric.PoseTask(ur5, frame="wrist_3_link")
+    goal = ur5.q_from_angles([0.3, -1.2, 1.1, 0.2, 0.4, 0.1])
+    start = ur5.q_from_angles([0.2, -1.0, 1.0, 0.3, 0.5, 0.2])
+    q = wrist.inverse_kinematics(wrist.output(goal), start)
+    np.testing.assert_allclose(wrist.output(q), wrist.output(goal), atol=1e-9)
+
+
+def test_a_zero_row_makes_the_condition_number_infinite_without_a_warning(pelican):
+    """The Pelican moves in the x-z plane: its y row is exactly zero."""
+    task = opfric.PositionTask(pelican, axes="xy")
+    state = task.state([0.3, 0.8])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert task.condition_number(state) == np.inf
+
+
+def test_max_condition_one_is_the_smallest_allowed(pelican):
+    assert opfric.PositionTask(pelican, axes="xz", max_condition=1).max_condition == 1.0
+    assert opfric.PositionTask(pelican, axes="xz").settings()["max_condition"] == 1e4
+    with pytest.raises(GainError, match="max_condition must be a number >= 1"):
+        opfric.PositionTask(pelican, axes="xz", max_condition=0.99)
+
+
+def test_empty_axes_are_refused(pelican):
+    with pytest.raises(ChoiceError, match="axes"):
+        opfric.PositionTask(pelican, axes="")
+
+
+def test_a_position_task_with_its_own_error_is_not_compiled(pelican):
+    def error(self, y_desired, y):
+        return opfric.PositionTask.error(self, y_desired, y)
+
+    sub = type("OwnError", (opfric.PositionTask,), {"error": error})
+    assert opfric.PositionTask(pelican, axes="xz").kernel_spec() is not None
+    assert sub(pelican, axes="xz").kernel_spec() is None
