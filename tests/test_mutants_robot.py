@@ -12,9 +12,11 @@ import opfric
 from opfric.exceptions import (
     GainError,
     InvalidInputError,
+    JointNotFoundError,
     RobotNotFoundError,
     ShapeError,
     URDFError,
+    WrongTypeError,
 )
 
 from .urdf_files import chain, write
@@ -88,10 +90,11 @@ def test_a_joint_is_lockable_at_its_limits_and_anywhere_without_limits(tmp_path,
 
 
 def test_package_dirs_given_come_first_and_are_kept(tmp_path):
-    mine = str(tmp_path)
+    (tmp_path / "meshes").mkdir()
+    mine = str(tmp_path / "meshes")  # not a folder the URDF's own location gives
     urdf = write(tmp_path, chain(2))
     for name in ("pelican", str(urdf), "ur5"):
-        for given in (mine, [mine], (tmp_path,)):
+        for given in (mine, [mine], (tmp_path / "meshes",)):
             robot = opfric.load_robot(name, package_dirs=given)
             assert robot.package_dirs[0] == mine
             assert len(robot.package_dirs) > 1  # and the defaults after it
@@ -139,8 +142,10 @@ def test_a_urdf_without_joints_is_refused(tmp_path):
         opfric.load_robot(urdf)
 
 
-def test_continuous_joints_are_on_the_circle(kinova, rng):
-    """Kinova joints 1, 4 and 6 are continuous, each (cos, sin) in q."""
+def test_continuous_joints_are_on_the_circle(rng):
+    """Kinova joints 1, 4 and 6 are continuous, each (cos, sin) in q (a robot built here:
+    the session's fixture is built once, before this test)."""
+    kinova = opfric.load_robot("kinova", tip="j2s6s200_end_effector")
     q = kinova.q_from_angles(rng.uniform(-3, 3, 6))
     starts = [0, 4, 7]  # where each (cos, sin) pair sits in q
     for i in starts:
@@ -191,3 +196,40 @@ def test_locks_pinocchio_cannot_reduce_are_a_urdf_error():
     buildReducedModel cannot tell apart (a ValueError): an OpfricError names the locks."""
     with pytest.raises(URDFError, match=r"Pinocchio cannot lock the joints \['joint2'\]"):
         opfric.load_robot("z1", locked_joints={"joint2": 0.3})
+
+
+def test_a_bytes_package_dir_is_refused_as_such():
+    with pytest.raises(WrongTypeError, match="package_dirs must be a sequence of folder paths; "
+                       "got bytes"):  # fmt: skip
+        opfric.load_robot("pelican", package_dirs=b"meshes")
+
+
+def test_an_unknown_locked_joint_lists_every_joint():
+    with pytest.raises(JointNotFoundError, match="joints: 'elbow', 'shoulder'"):
+        opfric.load_robot("pelican", locked_joints=["wrist"])
+
+
+def test_a_model_past_max_joints_is_refused_by_name(tmp_path):
+    model = pin.buildModelFromUrdf(str(write(tmp_path, chain(2))))
+    with pytest.raises(URDFError, match="'two-link'"):
+        opfric.Robot(model, name="two-link", max_joints=1)
+
+
+def test_dynamics_that_grow_with_a_prismatic_joint_overflow_by_name(tmp_path):
+    """An arm j1 (revolute, z), j2 (revolute, y), j3 (prismatic, along x): the mass matrix
+    grows as q3^2 and gravity as q3, so both overflow at finite, absurd extensions."""
+    text = chain(3).replace(
+        '<joint name="j3" type="revolute">', '<joint name="j3" type="prismatic">'
+    )
+    text = text.replace(
+        '<child link="l3"/><origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>',
+        '<child link="l3"/><origin xyz="0 0 0.2"/><axis xyz="1 0 0"/>',
+    )
+    robot = opfric.load_robot(write(tmp_path, text))
+    assert abs(robot.gravity([0.0, 0.0, 1e300])).max() > 1e300  # finite up to there
+    with pytest.raises(InvalidInputError, match=r"^M\(q\) overflows float64 at \|q\| = 1e\+200: "):
+        robot.mass_matrix([0.0, 0.0, 1e200])
+    with pytest.raises(
+        InvalidInputError, match=r"^g\(q\) overflows float64 at \|q\| = 1\.7e\+308: "
+    ):
+        robot.gravity([0.0, 0.0, 1.7e308])

@@ -61,13 +61,19 @@ def test_the_advice_names_the_axes_of_the_tasks_own_frame(pelican, make):
     assert f"PositionTask(robot, axes={frame_axes!r})" in str(info.value)
 
 
-def _configuration_with_pitch_near_half_pi(robot: opfric.Robot) -> np.ndarray:
-    """A seeded configuration whose tip pitch has |cos(pitch)| < 0.05."""
+def _pitch(robot: opfric.Robot, q: np.ndarray, frame: str | None = None) -> float:
+    fid = robot.frame_id(frame) if frame is not None else None
+    return float(pin.rpy.matrixToRpy(robot.frame_terms(q, None, fid).rotation)[1])
+
+
+def _configuration_with_pitch_near_half_pi(
+    robot: opfric.Robot, frame: str | None = None, *, below: float = 0.05
+) -> np.ndarray:
+    """A seeded configuration whose frame (default: the tip) has |cos(pitch)| < below."""
     rng = np.random.default_rng(7)
-    for _ in range(20_000):
+    for _ in range(50_000):
         q = robot.random_configuration(rng)
-        pitch = pin.rpy.matrixToRpy(robot.frame_terms(q).rotation)[1]
-        if abs(np.cos(pitch)) < 0.05:
+        if abs(np.cos(_pitch(robot, q, frame))) < below:
             return q
     raise AssertionError("no configuration near pitch +-pi/2 found")
 
@@ -77,7 +83,7 @@ def test_the_rpy_hint_names_the_pitch_nearer_to_half_pi(ur5):
     the last iterate's, and names the one nearer to +-pi/2 (where E(rpy) is singular)."""
     task = opfric.PoseTask(ur5, orientation="rpy")
     q_near = _configuration_with_pitch_near_half_pi(ur5)
-    pitch_near = pin.rpy.matrixToRpy(ur5.frame_terms(q_near).rotation)[1]
+    pitch_near = _pitch(ur5, q_near)
     q_far = ur5.q_from_angles([0.3, -1.2, 1.1, 0.2, 0.4, 0.1])
     far = task.output(q_far)
     assert abs(np.cos(far[4])) > 0.5
@@ -266,3 +272,26 @@ def test_a_position_task_with_its_own_error_is_not_compiled(pelican):
     sub = type("OwnError", (opfric.PositionTask,), {"error": error})
     assert opfric.PositionTask(pelican, axes="xz").kernel_spec() is not None
     assert sub(pelican, axes="xz").kernel_spec() is None
+
+
+def test_the_rpy_hint_names_the_nearer_of_two_pitches_both_near_half_pi(ur5):
+    task = opfric.PoseTask(ur5, orientation="rpy")
+    q_last = _configuration_with_pitch_near_half_pi(ur5, below=0.02)
+    target = task.output(ur5.q_from_angles([0.3, -1.2, 1.1, 0.2, 0.4, 0.1]))
+    target[4] = np.arccos(0.08)  # near too, but less so than the last iterate
+    hint = task.inverse_kinematics_hint(target, q_last)
+    assert hint is not None
+    assert hint.startswith(f"pitch {_pitch(ur5, q_last):.4f} rad is near +-pi/2")
+
+
+def test_the_rpy_hint_reads_the_pitch_of_the_tasks_own_frame(ur5):
+    """The wrist_2_link frame turns with joints 1-5 only: near its singular pitch the
+    tip's pitch is not (joint 6 turns tool0), and the hint is about the wrist's."""
+    wrist = opfric.PoseTask(ur5, orientation="rpy", frame="wrist_2_link")
+    q = _configuration_with_pitch_near_half_pi(ur5, "wrist_2_link")
+    assert abs(np.cos(_pitch(ur5, q))) > 0.1  # the tip's pitch tells the frames apart
+    far = wrist.output(ur5.q_from_angles([0.3, -1.2, 1.1, 0.2, 0.4, 0.1]))
+    assert abs(np.cos(far[4])) > 0.5
+    hint = wrist.inverse_kinematics_hint(far, q)
+    assert hint is not None
+    assert hint.startswith(f"pitch {_pitch(ur5, q, 'wrist_2_link'):.4f} rad")
