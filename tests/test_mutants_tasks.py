@@ -46,8 +46,12 @@ def test_a_pose_task_on_four_or_five_joints_says_lock_down_to_three(locked):
 
 
 def test_a_six_joint_arm_asked_for_a_position_is_told_to_take_a_pose(ur5):
-    with pytest.raises(RedundantRobotError, match=r"take PoseTask\(robot\) for a 6-joint arm, "):
-        opfric.PositionTask(ur5, axes="xyz")
+    """A position task leaves a 6-joint arm redundant: a controller without a posture says
+    so, and names the square task as the other way out."""
+    task = opfric.PositionTask(ur5, axes="xyz")
+    with pytest.raises(RedundantRobotError) as info:
+        opfric.ResolvedAccelerationController(task, kp=100.0, kv=20.0)
+    assert str(info.value).endswith("; or take PoseTask(robot) for a 6-joint arm")
 
 
 @pytest.mark.parametrize("make", [opfric.PoseTask, lambda r, **kw: opfric.PositionTask(r, **kw)])
