@@ -55,7 +55,8 @@ def test_a_one_sample_reference_holds_its_angles_at_rest():
 
 
 def test_a_two_sample_reference_is_the_hermite_cubic_with_its_derivative():
-    """theta(s) = (2s^3 - 3s^2 + 1) p0 + (s^3 - 2s^2 + s) h m0 + (3s^2 - 2s^3) p1 + (s^3 - s^2) h m1."""
+    """theta(s) = (2s^3 - 3s^2 + 1) p0 + (s^3 - 2s^2 + s) h m0 + (3s^2 - 2s^3) p1
+    + (s^3 - s^2) h m1, s = (t - t0) / h."""
     t0, h = 1.0, 2.0
     p0, p1, m0, m1 = 0.2, -0.4, 0.5, 1.5
     ref = JointReference([t0, t0 + h], [[p0], [p1]], [[m0], [m1]], [[1.0], [3.0]])
