@@ -18,6 +18,7 @@ from opfric.exceptions import (
     RepresentationSingularityError,
 )
 from opfric.tasks import task_from_settings
+from opfric.tasks.joint import JointTask
 from opfric.tasks.position import motion_axes
 
 ROTVEC_ADVICE = (
@@ -299,3 +300,15 @@ def test_the_rpy_hint_reads_the_pitch_of_the_tasks_own_frame(ur5):
     hint = wrist.inverse_kinematics_hint(far, q)
     assert hint is not None
     assert hint.startswith(f"pitch {_pitch(ur5, q, 'wrist_2_link'):.4f} rad")
+
+
+def test_the_joint_task_wraps_exactly_the_continuous_joints(kinova):
+    """kinova's joints 1, 4 and 6 are continuous (cos, sin): their velocity indices."""
+    task = JointTask(kinova)
+    assert task.angular == (0, 3, 5)
+    q = kinova.neutral()
+    at_rest = task.state(q)
+    assert at_rest.jacobian_dot is None  # no velocity given, no dJ/dt
+    moving = task.state(q, np.ones(kinova.nv))
+    np.testing.assert_array_equal(moving.jacobian_dot, np.zeros((6, 6)))
+    np.testing.assert_array_equal(moving.geometric, np.eye(6))
