@@ -233,3 +233,10 @@ def test_dynamics_that_grow_with_a_prismatic_joint_overflow_by_name(tmp_path):
         InvalidInputError, match=r"^g\(q\) overflows float64 at \|q\| = 1\.7e\+308: "
     ):
         robot.gravity([0.0, 0.0, 1.7e308])
+
+
+def test_a_urdf_without_joints_is_named_by_its_path(tmp_path):
+    path = write(tmp_path, '<robot name="rock"><link name="base"/></robot>', "rock.urdf")
+    with pytest.raises(URDFError, match="the model has no joints") as info:
+        opfric.load_robot(path)
+    assert str(path) in str(info.value)
