@@ -154,3 +154,51 @@ def test_lugre_observer_reset_starts_at_the_estimate_given_while_moving():
         obs.reset([1.0, 2.0], [1.0, 2.0, 3.0])
     with pytest.raises(GainError, match=r"^k0 must be positive"):
         LuGreObserver(lugre(), k0=[1.0, -1.0])
+
+
+def test_a_scalar_viscous_compensation_takes_the_joint_count_given():
+    comp = opfric.ViscousCompensation(0.5, n_joints=3)
+    assert comp.n_joints == 3
+    np.testing.assert_array_equal(comp.torque(np.array([1.0, -2.0, 0.0])), [0.5, -1.0, 0.0])
+
+
+class _OwnTorque(opfric.NoCompensation):
+    def torque(self, v):
+        return 0.1 * np.asarray(v)
+
+
+class _OwnAdvance(opfric.NoCompensation):
+    def advance(self, v, u, dt):
+        pass
+
+
+class _ViscousOwnTorque(opfric.ViscousCompensation):
+    def torque(self, v):
+        return 2.0 * super().torque(v)
+
+
+class _ViscousOwnAdvance(opfric.ViscousCompensation):
+    def advance(self, v, u, dt):
+        pass
+
+
+class _OwnViscousFriction(opfric.ViscousFriction):
+    def force(self, state, v):
+        return 3.0 * super().force(state, v)
+
+
+@pytest.mark.parametrize(
+    "compensation",
+    [
+        _OwnTorque(),
+        _OwnAdvance(),
+        _ViscousOwnTorque([0.1, 0.2]),
+        _ViscousOwnAdvance([0.1, 0.2]),
+        opfric.control.StaticCompensation(_OwnViscousFriction([0.1, 0.2])),
+    ],
+    ids=["torque", "advance", "viscous-torque", "viscous-advance", "model-force"],
+)
+def test_a_compensation_with_its_own_maths_is_not_compiled(compensation):
+    """The compiled step knows the classes' maths only: any method redefined (the
+    compensation's torque or advance, or the cancelled model's force) runs NumPy."""
+    assert compensation.kernel_spec() is None
