@@ -16,6 +16,7 @@ from opfric.control.redundancy import POSTURE_LIMIT_GAIN, POSTURE_LIMIT_MARGIN, 
 from opfric.exceptions import GainError, KinematicSingularityError, ShapeError
 
 from . import urdf_files
+from .pelican_setup import plant
 
 
 def xz_terms(robot, frame_id, q):
@@ -202,3 +203,26 @@ def test_a_compensation_with_its_own_maths_is_not_compiled(compensation):
     """The compiled step knows the classes' maths only: any method redefined (the
     compensation's torque or advance, or the cancelled model's force) runs NumPy."""
     assert compensation.kernel_spec() is None
+
+
+def test_the_euler_speed_limit_is_two_over_psi_dt():
+    """2 fc / (sigma0 dt): at dt = 2 ms the Pelican's joints (sigma0 / fc = 1000 /rad)
+    diverge above 1 rad/s (where dt Psi = 2)."""
+    friction = plant()
+    obs = opfric.DahlObserver(friction, k0=[0.01, 0.01], method="euler")
+    np.testing.assert_allclose(
+        obs.euler_speed_limit(2e-3), 2 * friction.fc / (friction.sigma0 * 2e-3)
+    )
+    np.testing.assert_allclose(obs.euler_speed_limit(2e-3), [1.0, 1.0])
+
+
+def test_a_run_records_the_rotvec_tasks_reference_rotation(ur5):
+    rotation = pin.rpy.rpyToMatrix(0.3, -0.2, 1.0)
+    task = opfric.PoseTask(ur5, orientation="rotvec", reference=rotation)
+    q0 = np.array([0.1, -1.2, 1.4, -1.6, -1.5, 0.2])
+    ctrl = opfric.ResolvedAccelerationController(task, kp=100.0, kv=20.0)
+    ctrl.set_target(task.state(q0).y, q_guess=q0)
+    traj = opfric.simulate(
+        ur5, ctrl, friction=opfric.ViscousFriction(np.zeros(6)), q0=q0, duration=0.002
+    )
+    assert traj.settings["orientation_reference"] == rotation.tolist()
