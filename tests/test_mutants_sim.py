@@ -7,13 +7,23 @@ first-order low-pass ``v_k = v_{k-1} + (1 - exp(-2 pi f_c dt)) (d_k - v_{k-1})``
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 import opfric
-from opfric.exceptions import GainError, JointLimitError
+from opfric.control.joint_space import JointSpaceController
+from opfric.exceptions import (
+    GainError,
+    JointLimitError,
+    JointLimitWarning,
+    OutputPathError,
+    SimulationInterruptedError,
+)
 from opfric.sim._checks import LIMIT_TOLERANCE, MAX_SUBSTEPS, substep_count, within_joint_limits
 
+from .test_saving import _interrupt_after, _run, _writer_that_fails
 from .urdf_files import chain, write
 
 DT = 1e-3  # [s]
@@ -132,3 +142,32 @@ def test_a_joint_whose_urdf_gives_no_limit_takes_any_position(tmp_path):
     free = chain(2).replace('lower="-3" upper="3"', 'lower="0" upper="0"')
     robot = opfric.load_robot(write(tmp_path, free))
     within_joint_limits(robot, np.array([2.5, -2.5]), "q0")
+
+
+def test_a_run_that_reaches_two_joint_limits_names_both(tmp_path):
+    """Both joints of a chain limited to +-0.1 rad start at 3 rad/s: both reach a limit."""
+    bodies = {
+        i: f'<parent link="{p}"/><child link="l{i}"/><origin xyz="0 0 0.2"/><axis xyz="{a}"/>'
+        '<limit lower="-0.1" upper="0.1" effort="20" velocity="3"/>'
+        for i, p, a in ((1, "base", "0 0 1"), (2, "l1", "0 1 0"))
+    }
+    robot = opfric.load_robot(write(tmp_path, chain(2, joint=bodies)), tip="tool0")
+    ctrl = JointSpaceController(robot, kp=1.0, kv=0.1)
+    ctrl.set_target([0.0, 0.0])
+    with pytest.warns(JointLimitWarning, match=r"^joint 'j1' and 'j2' reached its position limit"):
+        traj = opfric.simulate(
+            robot, ctrl, friction=opfric.ViscousFriction([0.0, 0.0]), q0=[0.0, 0.0],
+            v0=[3.0, 3.0], duration=0.2,
+        )  # fmt: skip
+    metrics = json.loads(json.dumps(traj.metrics().as_dict()))  # plain data throughout
+    assert metrics["joint_limit_joints"] == ["j1", "j2"]
+
+
+def test_a_ctrl_c_during_the_save_names_the_file_it_spared(pelican, tmp_path, monkeypatch):
+    path = tmp_path / "run.npz"
+    _interrupt_after(monkeypatch, 5)
+    monkeypatch.setattr(np, "savez_compressed", _writer_that_fails(KeyboardInterrupt()))
+    with pytest.raises(SimulationInterruptedError) as info:
+        _run(pelican, duration=1.0, out=path)
+    assert isinstance(info.value.save_error, OutputPathError)
+    assert str(path) in str(info.value.save_error)
