@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench figures mutation clean
+.PHONY: demo test lint bench figures mutation mutation-sample clean
 
 # The install says what it does while it does it: one line per step, then pip's own
 # lines (what it collects and installs). It runs once; later `make test` runs go
@@ -56,6 +56,17 @@ $(MUTATION_STAMP): $(STAMP)
 mutation: $(MUTATION_STAMP)
 	nice -n 15 $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
 	$(BIN)/python benchmarks/mutation_report.py
+
+# A random sample instead (docs/mutation.md): SAMPLE mutants per area drawn with SEED from
+# mutants/ (a first `make mutation`, stopped with Ctrl-C once it runs mutants, makes it).
+SAMPLE ?= 100
+SEED ?= 2026
+
+mutation-sample: $(MUTATION_STAMP)
+	@test -d mutants/src || { echo "make: no mutants/ yet: start 'make mutation' once"; exit 2; }
+	$(BIN)/python benchmarks/mutation_report.py --draw $(SAMPLE) --seed $(SEED) > mutants/sample.txt
+	nice -n 15 $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $$(cat mutants/sample.txt)
+	$(BIN)/python benchmarks/mutation_report.py --only mutants/sample.txt
 
 clean:
 	rm -rf $(VENV) out mutants .pytest_cache .mypy_cache .ruff_cache

@@ -11,13 +11,19 @@ either a gap for a new test or one more row of the table. Exit code 0 when every
 reaches the target and every survivor is explained, 1 otherwise, 2 when there is nothing
 to report (mutmut has not run).
 
-Usage: ``python benchmarks/mutation_report.py [--target 90] [--root .]``.
+A full run takes hours on 2 cores; a random sample of the mutants gives each area's score
+sooner (docs/mutation.md): ``--draw N`` prints N mutant names per area, drawn with
+``--seed``, to pass to ``mutmut run``; ``--only FILE`` then scores those names only.
+
+Usage: ``python benchmarks/mutation_report.py [--target 90] [--root .] [--only FILE]``,
+``python benchmarks/mutation_report.py --draw 100 [--seed 2026]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import random
 import re
 import sys
 from collections import Counter
@@ -65,15 +71,34 @@ def read_explained(doc: Path) -> dict[str, str]:
     return explained
 
 
+def draw(verdicts: dict[str, tuple[str, int | None]], per_area: int, seed: int) -> list[str]:
+    """``per_area`` mutant names of every area, drawn uniformly without replacement."""
+    rng = random.Random(seed)
+    names: list[str] = []
+    for area in AREAS:
+        pool = sorted(name for name, (a, _) in verdicts.items() if a == area)
+        names += rng.sample(pool, min(per_area, len(pool)))
+    return names
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", type=Path, default=Path(), help="the repository (default: .)")
     parser.add_argument("--target", type=float, default=90.0, help="per cent (default: 90)")
+    parser.add_argument("--only", type=Path, help="score only the mutant names in this file")
+    parser.add_argument("--draw", type=int, metavar="N", help="print N mutant names per area")
+    parser.add_argument("--seed", type=int, default=2026, help="of --draw (default: 2026)")
     args = parser.parse_args(argv)
     verdicts = read_verdicts(args.root)
     if not verdicts:
         print("no mutmut results under mutants/: run `make mutation` first", file=sys.stderr)
         return 2
+    if args.draw is not None:
+        print("\n".join(draw(verdicts, args.draw, args.seed)))
+        return 0
+    if args.only is not None:
+        wanted = set(args.only.read_text(encoding="utf-8").split())
+        verdicts = {name: verdicts[name] for name in wanted if name in verdicts}
     explained = read_explained(args.root / "docs" / "mutation.md")
     counts: dict[str, Counter[str]] = {area: Counter() for area in AREAS}
     unexplained: list[str] = []
