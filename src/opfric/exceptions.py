@@ -305,6 +305,14 @@ class RepresentationSingularityError(SingularityError):
             q, condition_number, threshold, f"representation ({self.detail})", reason=reason
         )
 
+    def at(self, q: Any) -> RepresentationSingularityError:
+        """The same error naming the configuration ``q`` (a task's ``evaluate`` sees the
+        kinematics pass, not the configuration it came from)."""
+        return RepresentationSingularityError(
+            q, self.condition_number, self.threshold, self.pitch, detail=self.detail,
+            reason=self.reason,
+        )  # fmt: skip
+
 
 class InverseKinematicsError(OpfricError):
     """Inverse kinematics did not converge: the target may be unreachable."""

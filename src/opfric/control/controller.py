@@ -246,7 +246,10 @@ class ResolvedAccelerationController(TaskSpaceController):
         if bound is None:
             raise self._no_reference()
         terms = self.robot.compute_terms(q, v, self.task.frame_id)
-        state = self.task.evaluate(terms)
+        try:
+            state = self.task.evaluate(terms)
+        except RepresentationSingularityError as exc:  # the task sees no q: name it
+            raise exc.at(np.asarray(q).tolist()) from None
         J = state.jacobian
         jdot = state.jacobian_dot
         assert jdot is not None  # compute_terms always provides dJ/dt

@@ -39,7 +39,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
-from ..exceptions import KinematicSingularityError
+from ..exceptions import KinematicSingularityError, RepresentationSingularityError
 from ..tasks.base import Task
 from .base import TaskSpaceController
 from .compensation import Compensation
@@ -112,7 +112,10 @@ class TransposeJacobianController(TaskSpaceController):
         if bound is None:
             raise self._no_reference()
         terms = self.robot.compute_terms(q, v, self.task.frame_id, gravity=True)
-        state = self.task.evaluate(terms)
+        try:
+            state = self.task.evaluate(terms)
+        except RepresentationSingularityError as exc:  # the task sees no q: name it
+            raise exc.at(np.asarray(q).tolist()) from None
         y_d, y_d_dot, y_d_ddot = self._reference_now(bound)
         error = self.task.error(y_d, state.y)
         g = terms.gravity

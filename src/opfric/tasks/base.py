@@ -118,14 +118,7 @@ class Task(ABC):
         try:
             return self.evaluate(self.robot.frame_terms(qq, vv, self.frame_id))
         except RepresentationSingularityError as exc:
-            raise RepresentationSingularityError(
-                qq.tolist(),
-                exc.condition_number,
-                exc.threshold,
-                exc.pitch,
-                detail=exc.detail,
-                reason=exc.reason,
-            ) from None
+            raise exc.at(qq.tolist()) from None
 
     def output(self, q: ArrayLike) -> FloatArray:
         """y = h(q) of (4)."""
