@@ -5,6 +5,8 @@ compensation's text, and the default posture on an arm with a joint that cannot 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -98,3 +100,26 @@ def test_the_default_posture_ignores_a_joint_that_cannot_move(tmp_path):
     )
     robot = opfric.load_robot(urdf_files.write(tmp_path, urdf_files.chain(3, joint={2: fixed})))
     assert default_posture(robot, np.zeros(3)).limit_margin == POSTURE_LIMIT_MARGIN
+
+
+def test_metrics_of_a_target_with_a_zero_coordinate_warn_nothing(run_to_zero):
+    """rel_err divides by |y_d|: where y_d is 0 it is inf or nan, without a NumPy warning."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = run_to_zero.metrics()
+    assert np.isinf(m.rel_err[0]) or np.isnan(m.rel_err[0])
+    assert np.isfinite(m.rel_err[1])
+
+
+@pytest.fixture(scope="module")
+def run_to_zero(pelican) -> opfric.Trajectory:
+    """The Pelican held at a target whose x is 0 (the tip straight above or below)."""
+    task = opfric.PositionTask(pelican, axes="xz")
+    q0 = np.array([0.5, 1.5])
+    target = task.state(np.array([0.0, 0.5])).y
+    target[0] = 0.0
+    ctrl = opfric.ResolvedAccelerationController(task, kp=100.0, kv=20.0)
+    ctrl.set_target(target, q_guess=q0)
+    return opfric.simulate(
+        pelican, ctrl, friction=opfric.ViscousFriction([0.0, 0.0]), q0=q0, duration=0.01
+    )
