@@ -294,7 +294,7 @@ def test_inverse_kinematics_options_are_checked(pelican):
     for bad in (0, 10**400, 2.5):
         with pytest.raises(GainError, match=r"max_iterations must be an integer in \[1, 1000000\]"):
             task.inverse_kinematics([0.1, 0.3], max_iterations=bad)
-    with pytest.raises(WrongTypeError, match="v must be a vector of numbers"):
+    with pytest.raises(WrongTypeError, match=r"v must be a vector of \d numbers"):
         task.jacobian_dot([0.3, 1.0], None)
     with pytest.raises(WrongTypeError, match="q_guess must be a configuration"):
         task.inverse_kinematics([0.1, 0.3], "ab")

@@ -67,7 +67,8 @@ def real_array(name: str, value: Any, expected: str) -> FloatArray:
 def as_vector(name: str, value: ArrayLike, size: int | None = None) -> FloatArray:
     """Return ``value`` as a finite 1-D float array, of length ``size`` if given."""
     expected = f"({size},)" if size is not None else "a 1-D vector"
-    arr = real_array(name, value, f"a vector of numbers {expected}")
+    numbers = f"a vector of {size} numbers" if size is not None else "a 1-D vector of numbers"
+    arr = real_array(name, value, numbers)
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
         raise ShapeError(name, arr.shape, expected)
     if not np.all(np.isfinite(arr)):
