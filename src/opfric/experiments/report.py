@@ -263,7 +263,8 @@ def format_tracking_table(results: Sequence[ExperimentResult], scenario: Scenari
         f"  y(0) = [{_list(y0, '.4g')}] m -> y_d = [{_list(scenario.target, '.4g')}] m from "
         f"t = 0 to {move:g} s, then held; {duration:g} s",
         f"  RMS and max of |y_d(t) - y(t)| while the reference moves (0 to {move:g} s); "
-        f"final = |y_d - y| at {duration:g} s",
+        f"final = |y_d - y| at {duration:g} s; settle = the time after which it stays under "
+        "1 mm (0 if it never leaves that band)",
         "",
         line(columns).rstrip(),
         line(["-" * w for w in widths]),
