@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 import traceback
 import warnings
@@ -35,6 +34,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from ._files import check_output_path
+from ._json import json_text
 from .design.commands import register as register_design
 from .exceptions import (
     FrameNotFoundError,
@@ -326,7 +326,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         files.written.append(save_figure(tracking_figure(moves, title=title), out / "tracking.png"))
     print(f"\nwrote {len(files.written)} files to {out}/", file=text)
     if args.json:
-        print(json.dumps(results_json(results)))
+        print(json_text(results_json(results)))
     done = f"the {len(results)} finished runs of {total} are written"
     if isinstance(stopped, KeyboardInterrupt | SimulationInterruptedError):
         _err(f"interrupted during run {len(results) + 1} of {total}: {done}")

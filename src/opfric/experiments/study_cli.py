@@ -22,13 +22,13 @@ to ``--plot`` (default ``<stem>.png``). Exit codes: 0 done, 1 rows could not be 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Any, TextIO
 
 from .._files import check_output_path, write_text
+from .._json import json_text
 from ..cli import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -202,7 +202,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
             "resumed": result.resumed,
             "missing": [list(m) for m in result.missing],
         }
-        print(json.dumps(payload))
+        print(json_text(payload))
     return EXIT_FAILED if result.missing else EXIT_OK
 
 
