@@ -25,5 +25,5 @@ def test_a_bad_rest_configuration_is_named(q_rest, error, message):
 @pytest.mark.parametrize("gain", ["kp", "kv"])
 def test_a_negative_posture_gain_is_named(gain):
     gains = {"kp": 1.0, "kv": 1.0, gain: -1.0}
-    with pytest.raises(GainError, match=rf"{gain}"):
+    with pytest.raises(GainError, match=rf"^{gain} must be positive .*; got \[-1\.0\]"):
         opfric.Posture([0.0, 0.0], **gains)
